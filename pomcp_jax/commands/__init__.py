@@ -1,0 +1,1 @@
+"""Subcommands of `pomcp-jax`, one module each (discovered by `pomcp_jax.cli`)."""
