@@ -1,0 +1,24 @@
+"""ASP rules: parse (`clingo.ast` -> IR), compile (IR -> array mask), verify (against clingo).
+
+The supported fragment and the exact semantics are documented in `compile.py`; anything
+outside it raises `AspError` (a ValueError) naming the file, the line and the construct.
+"""
+
+from pomcp_jax.asp.clingo_engine import ClingoEngine, clingo_mask_fn
+from pomcp_jax.asp.compile import CompiledRules, compile_rules
+from pomcp_jax.asp.parse import AspError, Program, parse_file, parse_program, parse_text
+from pomcp_jax.asp.verify import (
+    Disagreement,
+    VerifyReport,
+    clingo_brave,
+    clingo_suggested,
+    context_facts,
+    random_contexts,
+    verify_rules,
+)
+
+__all__ = [
+    "AspError", "ClingoEngine", "CompiledRules", "Disagreement", "Program", "VerifyReport",
+    "clingo_brave", "clingo_mask_fn", "clingo_suggested", "compile_rules", "context_facts",
+    "parse_file", "parse_program", "parse_text", "random_contexts", "verify_rules",
+]

@@ -1,0 +1,27 @@
+"""`pomcp-jax compile RULES --domain D`: print the compiled form of a rule file."""
+
+from __future__ import annotations
+
+from pomcp_jax.commands.verify import add_domain_arguments, make_signature
+
+HELP = "compile an ASP rule file against a domain and print the array program it became"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("rules", help="the .lp rule file")
+    add_domain_arguments(parser)
+
+
+def main(args) -> int:
+    from pomcp_jax.asp import compile_rules
+
+    domain, signature = make_signature(args)
+    compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions)
+    print(f"# domain {args.domain}: actions "
+          + ", ".join(f"{i}:{n}" for i, n in enumerate(domain.action_names)))
+    print("# signature: entities " + ", ".join(f"{n}={k}" for n, k in signature.entities)
+          + "; features " + ", ".join(
+              f"{p.name}({','.join(p.args + ((p.value,) if p.value else ()))})"
+              for p in signature.features))
+    print(compiled.describe())
+    return 0

@@ -1,0 +1,60 @@
+"""`pomcp-jax verify RULES --domain D`: compiled mask vs clingo on many contexts.
+
+Exit status 0 only with zero disagreements, 1 with disagreements, 2 for a file outside the
+supported fragment (or any other user error).
+"""
+
+from __future__ import annotations
+
+import os
+
+HELP = "check that the compiled rule mask equals clingo's brave-optimal actions"
+
+
+def add_domain_arguments(parser) -> None:
+    parser.add_argument("--domain", required=True, help="rocksample | battery")
+    parser.add_argument("--size", type=int, help="RockSample grid size N")
+    parser.add_argument("--rocks", type=int, help="RockSample number of rocks M")
+    parser.add_argument("--layout", help="RockSample named layout (e.g. paper-12x4)")
+    parser.add_argument("--length", type=int, help="Battery path length L")
+
+
+def make_signature(args):
+    import domains
+
+    domain = domains.make(args.domain, size=args.size, rocks=args.rocks, layout=args.layout,
+                          length=args.length)
+    if domain.signature is None:
+        raise ValueError(f"domain {args.domain!r} has no feature signature (no rules apply)")
+    return domain, domain.signature
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("rules", help="the .lp rule file")
+    add_domain_arguments(parser)
+    parser.add_argument("--traces", help="a trace file whose contexts are checked too")
+    parser.add_argument("--random", type=int, default=1000,
+                        help="random contexts drawn from the signature (default 1000)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random contexts")
+    parser.add_argument("--examples", type=int, default=5,
+                        help="disagreeing contexts to print (default 5)")
+
+
+def main(args) -> int:
+    from pomcp_jax.asp import compile_rules, random_contexts, verify_rules
+
+    if args.random < 0:
+        raise ValueError("--random must be >= 0")
+    if args.traces is not None:
+        if not os.path.exists(args.traces):
+            raise ValueError(f"trace file {args.traces} does not exist")
+        raise ValueError(f"trace file {args.traces}: reading trace contexts is not supported "
+                         "yet (the trace format is not final); use --random")
+    domain, signature = make_signature(args)
+    compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions)
+    contexts = random_contexts(signature, args.random, args.seed)
+    report = verify_rules(compiled, signature, contexts, max_examples=args.examples)
+    print(f"rules: {args.rules}; domain: {args.domain}; random contexts: {args.random} "
+          f"(seed {args.seed})")
+    print(report.text(domain.action_names))
+    return 0 if report.ok else 1
