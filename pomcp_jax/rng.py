@@ -18,8 +18,12 @@ import jax.numpy as jnp
 
 Key = jax.Array  # uint32[2]
 
-_SPLIT_TAG = 0x243F6A88  # fractional digits of pi: separates split streams from draws
+# Odd constants (digits of pi) separating the uses of a key, so that no derived key can
+# cancel against the key it came from.
+_SPLIT_TAG = 0x243F6A88
 _FOLD_TAG = 0x85A308D3
+_WORD_TAGS = (0x13198A2E, 0x03707344)
+_SECOND_WORD = 0xA4093822
 
 
 def _mix(x: jax.Array) -> jax.Array:
@@ -33,14 +37,17 @@ def _mix(x: jax.Array) -> jax.Array:
 
 def key(seed: int | jax.Array) -> Key:
     """A key from an integer seed. Returns `uint32[2]`."""
-    seed = jnp.asarray(seed, jnp.uint32)
-    lo = _mix(seed ^ jnp.uint32(0x9E3779B9))
-    return jnp.stack([lo, _mix(lo ^ jnp.uint32(0x632BE5AB))])
+    return _expand(_mix(jnp.asarray(seed, jnp.uint32) ^ jnp.uint32(0x9E3779B9)))
+
+
+def _expand(h: jax.Array) -> Key:
+    """A key from one well-mixed word: two independent hashes of it."""
+    return jnp.stack([_mix(h ^ jnp.uint32(_WORD_TAGS[0])), _mix(h ^ jnp.uint32(_WORD_TAGS[1]))])
 
 
 def _stream(key: Key, tag: int) -> jax.Array:
     """The per-key hash state that every element counter is mixed with. Returns `uint32[]`."""
-    return _mix(_mix(key[0] ^ jnp.uint32(tag)) ^ key[1])
+    return _mix(_mix(key[0] ^ jnp.uint32(tag)) + _mix(key[1] ^ jnp.uint32(_SECOND_WORD)))
 
 
 def bits(key: Key, shape: Sequence[int] = ()) -> jax.Array:
@@ -61,8 +68,7 @@ def split(key: Key, num: int = 2) -> jax.Array:
 def fold_in(key: Key, data: int | jax.Array) -> Key:
     """A new key determined by `key` and the integer `data` (e.g. a step counter)."""
     data = jnp.asarray(data, jnp.uint32)
-    h = _mix(_stream(key, _FOLD_TAG) ^ _mix(data))
-    return jnp.stack([h, _mix(h ^ jnp.uint32(_SPLIT_TAG))])
+    return _expand(_mix(_stream(key, _FOLD_TAG) ^ _mix(data)))
 
 
 def uniform(key: Key, shape: Sequence[int] = ()) -> jax.Array:

@@ -1,0 +1,41 @@
+"""Knowledge: which actions a node may select, which it suggests, and what rollouts draw from.
+
+This is the only place where the rule prior touches the search: a node's suggested actions
+are `rules(features(summary, state)) & legal`, and each starts at (prior_count, prior_value)
+(the paper's soft bias). Unsuggested legal actions keep N(ha) = 0, so they are still tried.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from pomcp_jax.config import PlannerConfig
+from pomcp_jax.domain import Domain, Instance, State, Summary
+
+
+def allowed_actions(domain: Domain, knowledge: str, state: State, instance: Instance
+                    ) -> jax.Array:
+    """bool[A]: every action for "pure" knowledge, else the legal ones."""
+    if knowledge == "pure":
+        return jnp.ones((domain.num_actions,), bool)
+    return domain.legal_actions(state, instance)
+
+
+def suggested_actions(domain: Domain, config: PlannerConfig, state: State,
+                      summary: Summary, instance: Instance) -> jax.Array:
+    """bool[A]: the actions a new node starts with a prior on (all False without one)."""
+    if config.tree_knowledge == "preferred":
+        return domain.preferred_actions(state, summary, instance)
+    if config.tree_knowledge == "rules":
+        features = domain.features(summary, state, instance)
+        return config.rules(features) & domain.legal_actions(state, instance)
+    return jnp.zeros((domain.num_actions,), bool)
+
+
+def rollout_actions(domain: Domain, knowledge: str, state: State, summary: Summary,
+                    instance: Instance) -> jax.Array:
+    """bool[A]: the set a rollout step draws uniformly from."""
+    if knowledge == "preferred":
+        return domain.preferred_actions(state, summary, instance)
+    return allowed_actions(domain, knowledge, state, instance)

@@ -1,0 +1,135 @@
+"""One POMCP search (Silver & Veness 2010) from a particle belief, as one jitted loop.
+
+Each simulation samples a particle, descends the tree by UCB1 until it leaves it (a new
+(action, observation) edge, a terminal step or the depth horizon), adds one node, rolls out
+with the rollout knowledge, and backs the discounted return up the path. A belief summary
+(`Domain.update_summary`) travels with the simulated state so that every new node can compute
+its features and prior without a particle set of its own.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+
+from pomcp_jax import prior, rng
+from pomcp_jax.config import PlannerConfig
+from pomcp_jax.domain import Domain, Instance, State, Summary
+from pomcp_jax.tree import UNVISITED, Tree, add_root, backup, empty_tree, expand, ucb_action
+
+
+@chex.dataclass(frozen=True)
+class _Descent:
+    tree: Tree  # carried unchanged: a closed-over tree would be copied every simulation
+    state: State
+    summary: Summary
+    node: jax.Array  # the node whose edge was taken last
+    action: jax.Array
+    obs: jax.Array
+    child: jax.Array  # children[node, action, obs] after the step (-1: a new edge)
+    done: jax.Array
+    depth: jax.Array  # edges taken
+    nodes: jax.Array  # int32[D]
+    actions: jax.Array  # int32[D]
+    rewards: jax.Array  # float32[D]
+
+
+def search(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance,
+           particles: State, root_state: State, root_summary: Summary) -> Tree:
+    """Runs `config.num_simulations` simulations from the belief `particles`.
+
+    Args:
+      key: uint32[2].
+      domain, config: static; `config` must come from `PlannerConfig.validate(domain)`.
+      instance: the scenario (unbatched).
+      particles: the root belief, a State with leading axis P.
+      root_state: a state whose observable part is the real one (legal actions, features).
+      root_summary: the belief summary at the root.
+
+    Returns:
+      The tree (capacity num_simulations + 1), root at node 0.
+    """
+    tree = empty_tree(config.num_simulations + 1, domain.num_actions, domain.num_observations)
+    root_prior = prior.suggested_actions(domain, config, root_state, root_summary, instance)
+    tree = add_root(tree, root_prior, config.prior_count, config.prior_value)
+
+    def one(i, tree):
+        return simulate(rng.fold_in(key, i), tree, domain, config, instance, particles,
+                        root_summary)
+
+    return jax.lax.fori_loop(0, config.num_simulations, one, tree)
+
+
+def simulate(key: rng.Key, tree: Tree, domain: Domain, config: PlannerConfig,
+             instance: Instance, particles: State, root_summary: Summary) -> Tree:
+    """One simulation: descend, expand one node, roll out, back up. Unbatched tree."""
+    k_pick, k_tree, k_roll = rng.split(key, 3)
+    num_particles = jax.tree_util.tree_leaves(particles)[0].shape[0]
+    pick = rng.randint(k_pick, 0, num_particles)
+    state = jax.tree_util.tree_map(lambda x: x[pick], particles)
+    depth_limit = config.max_depth
+    zero = jnp.zeros((), jnp.int32)
+    start = _Descent(
+        tree=tree, state=state, summary=root_summary, node=zero, action=zero, obs=zero, child=zero,
+        done=jnp.zeros((), bool), depth=zero,
+        nodes=jnp.zeros((depth_limit,), jnp.int32),
+        actions=jnp.zeros((depth_limit,), jnp.int32),
+        rewards=jnp.zeros((depth_limit,), jnp.float32),
+    )
+
+    def descending(d: _Descent) -> jax.Array:
+        return (d.depth == 0) | ((d.child != UNVISITED) & ~d.done & (d.depth < depth_limit))
+
+    def descend(d: _Descent) -> _Descent:
+        node = jnp.where(d.depth == 0, 0, d.child)
+        k_select, k_step = rng.split(rng.fold_in(k_tree, d.depth))
+        allowed = prior.allowed_actions(domain, config.tree_knowledge, d.state, instance)
+        action = ucb_action(k_select, d.tree, node, allowed, config.exploration)
+        state, obs, reward, done = domain.step(k_step, d.state, action, instance)
+        summary = d.summary
+        if config.needs_summary_in_tree:
+            summary = domain.update_summary(d.summary, d.state, action, obs, instance)
+        return _Descent(
+            tree=d.tree, state=state, summary=summary, node=node, action=action, obs=obs,
+            child=d.tree.children[node, action, obs], done=done, depth=d.depth + 1,
+            nodes=d.nodes.at[d.depth].set(node), actions=d.actions.at[d.depth].set(action),
+            rewards=d.rewards.at[d.depth].set(reward),
+        )
+
+    leaf = jax.lax.while_loop(descending, descend, start)
+    tree = leaf.tree
+    is_new = leaf.child == UNVISITED
+    leaf_prior = prior.suggested_actions(domain, config, leaf.state, leaf.summary, instance)
+    tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, config.prior_count,
+                  config.prior_value, is_new)
+    leaf_return = rollout(k_roll, domain, config, instance, leaf.state, leaf.summary,
+                          leaf.depth, leaf.done | ~is_new)
+    return backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
+                  domain.discount)
+
+
+def rollout(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance,
+            state: State, summary: Summary, depth: jax.Array, skip: jax.Array) -> jax.Array:
+    """Discounted return of a rollout from `state` at `depth` to the horizon (0 if skip)."""
+    track_summary = config.rollout_knowledge == "preferred"
+
+    def running(c):
+        _, _, depth, done, _, _ = c
+        return ~done & (depth < config.max_depth)
+
+    def step(c):
+        state, summary, depth, done, ret, weight = c
+        k_action, k_step = rng.split(rng.fold_in(key, depth))
+        mask = prior.rollout_actions(domain, config.rollout_knowledge, state, summary,
+                                     instance)
+        action = rng.choice(k_action, mask)
+        next_state, obs, reward, done = domain.step(k_step, state, action, instance)
+        if track_summary:
+            summary = domain.update_summary(summary, state, action, obs, instance)
+        return (next_state, summary, depth + 1, done, ret + weight * reward,
+                weight * domain.discount)
+
+    init = (state, summary, depth, skip, jnp.zeros((), jnp.float32),
+            jnp.ones((), jnp.float32))
+    return jax.lax.while_loop(running, step, init)[4]

@@ -1,0 +1,169 @@
+"""The search tree as preallocated arrays (mctx's layout with an observation axis).
+
+Node 0 is the root; each simulation adds at most one node, so a tree for S simulations has
+capacity S + 1 and can never overflow. Edge statistics are indexed `[node, action]`, the
+child table `[node, action, observation]` (-1 = no child yet). All functions here take a
+single, unbatched tree; vmap them for a batch of searches.
+"""
+
+from __future__ import annotations
+
+import chex
+import jax
+import jax.numpy as jnp
+
+from pomcp_jax import rng
+
+UNVISITED = -1
+
+
+@chex.dataclass(frozen=True)
+class Tree:
+    """One search tree. N = capacity, A = actions, O = observations.
+
+    Attributes:
+      visits: float32[N, A] N(ha), prior pseudo-counts included.
+      return_sum: float32[N, A] the sum of the returns of (h, a), prior pseudo-returns
+        included; V(ha) = return_sum / visits (see `q_values`). Sums rather than means keep
+        the backup a pure scatter-add, which XLA does in place.
+      node_visits: int32[N] N(h), the simulations that passed through node h.
+      children: int32[N, A, O] child node index, or -1.
+      prior_mask: bool[N, A] the actions the node's prior suggested.
+      num_nodes: int32[] nodes in use.
+    """
+
+    visits: jax.Array
+    return_sum: jax.Array
+    node_visits: jax.Array
+    children: jax.Array
+    prior_mask: jax.Array
+    num_nodes: jax.Array
+
+
+def empty_tree(capacity: int, num_actions: int, num_observations: int) -> Tree:
+    """A tree with no nodes; `add_root` creates the root."""
+    return Tree(
+        visits=jnp.zeros((capacity, num_actions), jnp.float32),
+        return_sum=jnp.zeros((capacity, num_actions), jnp.float32),
+        node_visits=jnp.zeros((capacity,), jnp.int32),
+        children=jnp.full((capacity, num_actions, num_observations), UNVISITED, jnp.int32),
+        prior_mask=jnp.zeros((capacity, num_actions), bool),
+        num_nodes=jnp.zeros((), jnp.int32),
+    )
+
+
+def add_root(tree: Tree, prior_mask: jax.Array, prior_count: float, prior_value: float
+             ) -> Tree:
+    """Creates node 0, whose suggested actions (`bool[A]`) start at (count, value)."""
+    visits, return_sum, mask = _prior_row(prior_mask, prior_count, prior_value)
+    return tree.replace(
+        visits=tree.visits.at[0].set(visits),
+        return_sum=tree.return_sum.at[0].set(return_sum),
+        prior_mask=tree.prior_mask.at[0].set(mask),
+        num_nodes=jnp.ones((), jnp.int32),
+    )
+
+
+def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
+           prior_mask: jax.Array, prior_count: float, prior_value: float,
+           do: jax.Array) -> Tree:
+    """Adds the child of edge (parent, action, obs) when `do` (bool[]) holds.
+
+    Only O(A * O) entries are touched either way, so the cost under vmap stays constant: the
+    next free row is rewritten as `where(do, prior row, old row)`. (The data dependency on
+    `do` also keeps XLA from hoisting the write above the descent that reads the tree, which
+    would force a copy of the edge arrays.)
+    """
+    node = tree.num_nodes
+    rows = _prior_row(prior_mask, prior_count, prior_value)
+    olds = (tree.visits[node], tree.return_sum[node], tree.prior_mask[node])
+    visits, return_sum, mask = (jnp.where(do, new, old) for new, old in zip(rows, olds))
+    old_child = tree.children[parent, action, obs]
+    return tree.replace(
+        visits=tree.visits.at[node].set(visits),
+        return_sum=tree.return_sum.at[node].set(return_sum),
+        prior_mask=tree.prior_mask.at[node].set(mask),
+        children=tree.children.at[parent, action, obs].set(jnp.where(do, node, old_child)),
+        num_nodes=node + do.astype(jnp.int32),
+    )
+
+
+def _prior_row(prior_mask: jax.Array, prior_count: float, prior_value: float
+               ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(visits, return_sum, mask) of a new node: `float32[A], float32[A], bool[A]`."""
+    mask = prior_mask.astype(bool)
+    return (jnp.where(mask, prior_count, 0.0).astype(jnp.float32),
+            jnp.where(mask, prior_count * prior_value, 0.0).astype(jnp.float32), mask)
+
+
+def q_values(tree: Tree, node: jax.Array) -> jax.Array:
+    """V(ha) of `node`'s actions, 0 for unvisited ones. float32[A]."""
+    n = tree.visits[node]
+    return jnp.where(n > 0, tree.return_sum[node] / jnp.maximum(n, 1e-9), 0.0)
+
+
+def ucb_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
+               exploration: float) -> jax.Array:
+    """UCB1 over the `allowed` actions (`bool[A]`) of `node`, random tie-breaks.
+
+    Score `V(ha) + c * sqrt(ln(N(h) + 1) / N(ha))`, +inf for N(ha) = 0. Returns int32[].
+    """
+    n = tree.visits[node]
+    log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
+    bonus = exploration * jnp.sqrt(log_n / jnp.maximum(n, 1e-9))
+    score = jnp.where(n > 0, q_values(tree, node) + bonus, jnp.inf)
+    score = jnp.where(allowed, score, -jnp.inf)
+    return rng.choice(key, allowed & (score == score.max()))
+
+
+def best_action(key: rng.Key, tree: Tree, allowed: jax.Array) -> jax.Array:
+    """The root's greedy action: argmax V(ha) over allowed, visited actions, random ties.
+
+    Falls back to all allowed actions when none was visited (a 1-simulation search with an
+    unlucky terminal edge). Returns int32[].
+    """
+    visited = allowed & (tree.visits[0] > 0)
+    candidates = jnp.where(visited.any(), visited, allowed)
+    value = jnp.where(candidates, q_values(tree, 0), -jnp.inf)
+    return rng.choice(key, candidates & (value == value.max()))
+
+
+def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,
+           length: jax.Array, leaf_return: jax.Array, discount: float) -> Tree:
+    """Adds one simulation's discounted returns to the edges of its path.
+
+    Vectorized over the path as scatter-adds, which XLA performs in place (a loop over
+    edges, or a read-modify-write of means, made it copy the edge arrays every simulation).
+
+    Args:
+      nodes, actions: int32[D] the path's (node, action) pairs; entries >= length are unused.
+      rewards: float32[D] the reward received on each path edge.
+      length: int32[] number of path edges.
+      leaf_return: float32[] the discounted return of the rollout after the last edge.
+    """
+    depth = jnp.arange(nodes.shape[0])
+    on_path = depth < length
+    returns = discounted_returns(jnp.where(on_path, rewards, 0.0), length, leaf_return,
+                                 discount)
+    # Unused entries scatter out of bounds and are dropped.
+    rows = jnp.where(on_path, nodes, tree.visits.shape[0])
+    return tree.replace(
+        visits=tree.visits.at[rows, actions].add(1.0, mode="drop"),
+        return_sum=tree.return_sum.at[rows, actions].add(returns, mode="drop"),
+        node_visits=tree.node_visits.at[rows].add(1, mode="drop"),
+    )
+
+
+def discounted_returns(rewards: jax.Array, length: jax.Array, leaf_return: jax.Array,
+                       discount: float) -> jax.Array:
+    """G[d] = sum_{k >= d} discount^(k-d) rewards[k] + discount^(length-d) leaf_return.
+
+    `rewards`: float32[D], zero from `length` on. Returns float32[D] (entries >= length are
+    meaningless). Computed as a reverse cumulative sum of discounted rewards, exact for the
+    horizons used here (discount^D stays far from float32 underflow).
+    """
+    depth = jnp.arange(rewards.shape[0], dtype=jnp.float32)
+    scale = jnp.float32(discount) ** depth
+    tail = jnp.cumsum((rewards * scale)[::-1])[::-1]
+    leaf = leaf_return * jnp.float32(discount) ** (length.astype(jnp.float32) - depth)
+    return tail / scale + leaf
