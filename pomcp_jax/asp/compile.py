@@ -33,6 +33,7 @@ the line and the construct:
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import os
 from typing import Any
@@ -463,11 +464,14 @@ class _Compiler:
     def order(self) -> list[Any]:
         """Derived keys and Choice statements in an order where dependencies come first."""
         deps: dict[Any, list[tuple[Any, Loc]]] = {}
+        negative: set[tuple[Key, Key]] = set()  # (head, body key) of negative edges
         nodes: list[Any] = []
         for key, pred in self.preds.items():
             if pred.kind == "derived":
                 nodes.append(key)
                 deps[key] = [(a, r.loc) for r in self.rules_of(key) for a in self.body_keys(r.body)]
+                negative.update((key, a) for r in self.rules_of(key)
+                                for a in self.body_keys(r.body, negated=True))
             elif pred.kind == "chosen":
                 nodes.append(key)
                 deps[key] = [(pred.owner, pred.owner.loc)]
@@ -493,6 +497,11 @@ class _Compiler:
             if state == 1:
                 where = path[-1][1]
                 name = _sig(node) if isinstance(node, tuple) else "a chosen atom"
+                start = [ident(n) for n, _ in path].index(ident(node))
+                cycle = [n for n, _ in path[start:]] + [node]
+                if any((a, b) in negative for a, b in itertools.pairwise(cycle)):
+                    raise fail(where, f"unstratified negation: {name} depends on itself "
+                                      "through 'not' (not supported)")
                 raise fail(where, f"recursion through {name} is not supported (rules must be "
                                   "stratified and non-recursive)")
             done[ident(node)] = 1
@@ -505,8 +514,9 @@ class _Compiler:
             visit(node, [(node, Loc(self.program.file, 1))])
         return out
 
-    def body_keys(self, body) -> list[Key]:
+    def body_keys(self, body, negated: bool | None = None) -> list[Key]:
         return [l.atom.key for l in body if isinstance(l, AtomLit)
+                and (negated is None or l.negated == negated)
                 and self.preds.get(l.atom.key, _Pred("x", [])).kind in ("derived", "chosen")]
 
     def chosen_literals(self, body) -> list[AtomLit]:

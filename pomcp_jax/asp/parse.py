@@ -287,7 +287,7 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
     for message in messages:
         match = re.match(r"^<string>:(\d+):[\d:-]*\s*(?:error:\s*)?(.*)", message.strip())
         if match:
-            detail = match.group(2).strip().splitlines()[0]
+            detail = re.sub(r"^syntax error,?\s*", "", match.group(2).strip().splitlines()[0])
             return AspError(f"{file}:{match.group(1)}: syntax error: {detail}")
     detail = messages[0].strip().splitlines()[0] if messages else "syntax error"
     return AspError(f"{file}: syntax error: {detail}")
