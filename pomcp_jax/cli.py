@@ -22,9 +22,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Batch POMCP in JAX with ASP rules learned from its own traces.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
-        cmd = sub.add_parser(info.name, help=module.HELP, description=module.HELP)
+    names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
+    for name in (n for n in names if not n.startswith("_")):
+        module = importlib.import_module(f"{commands.__name__}.{name}")
+        cmd = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(cmd)
         cmd.set_defaults(run=module.main)
     return parser

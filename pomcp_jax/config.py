@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable
 
 import jax
@@ -16,18 +17,46 @@ RuleFn = Callable[[Features], jax.Array]  # features -> bool[A]
 
 
 class RulePrior:
-    """Wraps a `features -> bool[A]` function so that it hashes by identity.
+    """A `features -> bool[A]` rule mask that hashes by identity.
 
     The planner's config is a static jit argument, so it must be hashable; compiled rule
-    objects need not be. Two distinct RulePriors never share a jit cache entry.
+    objects need not be. Two distinct RulePriors never share a jit cache entry. A prior
+    built `from_file` pickles as its recipe (file, signature, engine), so that worker
+    processes rebuild it instead of shipping compiled objects or clingo handles.
     """
 
-    def __init__(self, fn: RuleFn, name: str = "rules"):
+    def __init__(self, fn: RuleFn, name: str = "rules", recipe: tuple | None = None):
         self.fn = fn
         self.name = name
+        self._recipe = recipe
+
+    @classmethod
+    @functools.lru_cache(maxsize=64)
+    def from_file(cls, path: str, signature, num_actions: int,
+                  engine: str = "compiled") -> "RulePrior":
+        """The rules of `path`, compiled to arrays or (engine="clingo") solved by clingo.
+
+        Memoized per process, so that configs unpickled in a worker compare equal (and hit
+        the same jit cache entry) as long as they name the same file.
+        """
+        from pomcp_jax.asp import clingo_mask_fn, compile_rules
+
+        if engine == "clingo":
+            fn = clingo_mask_fn(path, signature, num_actions)
+        elif engine == "compiled":
+            fn = compile_rules(path, signature).mask
+        else:
+            raise ValueError(f"unknown rules engine {engine!r}; choose compiled or clingo")
+        name = path if engine == "compiled" else f"clingo:{path}"
+        return cls(fn, name=name, recipe=(path, signature, num_actions, engine))
 
     def __call__(self, features: Features) -> jax.Array:
         return self.fn(features)
+
+    def __reduce__(self):
+        if self._recipe is None:
+            raise TypeError(f"{self!r} was not built from a file and cannot be pickled")
+        return (RulePrior.from_file, self._recipe)
 
     def __repr__(self) -> str:
         return f"RulePrior({self.name})"

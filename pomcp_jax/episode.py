@@ -1,7 +1,8 @@
 """Whole episodes (plan, act, observe, update) as one jitted function, batched and sharded.
 
-`run_episode` is a `while_loop` over real steps of one episode; `run_episodes` vmaps it over
-an episode axis and, when JAX sees several devices (GPUs, hosts, or CPU cores exposed with
+`run_episode` is a `while_loop` over real steps of one episode; `run_episodes` maps it over
+an episode axis (vmapped `lanes` at a time: see `default_lanes`) and, when JAX sees several
+devices (GPUs, hosts, or CPU cores exposed with
 `--xla_force_host_platform_device_count`), shards that axis over them with `jax.shard_map`.
 Episode i's randomness comes from `episode_key(seed_key, i)` only, so results do not depend
 on how episodes are chunked or sharded, and two configs run on the same seed see the same
@@ -122,26 +123,42 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
     )
 
 
-def _run_batch(domain: Domain, config: PlannerConfig, seed_key: rng.Key,
+def _run_batch(domain: Domain, config: PlannerConfig, lanes: int, seed_key: rng.Key,
                indices: jax.Array, instances: Instance) -> EpisodeResult:
     keys = jax.vmap(episode_key, in_axes=(None, 0))(seed_key, indices)
-    return jax.vmap(run_episode, in_axes=(0, None, None, 0))(keys, domain, config, instances)
+
+    def one(args):
+        key, instance = args
+        return run_episode(key, domain, config, instance)
+
+    return jax.lax.map(one, (keys, instances), batch_size=lanes)
+
+
+def default_lanes() -> int:
+    """Episodes vmapped together per device: 1 on CPU, 64 on accelerators.
+
+    On CPU a vmapped search turns every tree read and write into a batched gather/scatter
+    and waits for its slowest lane; measured on paper-12x4 at 1024 simulations, 4 lanes ran
+    at a quarter of the per-episode speed of 1 lane. Accelerators need the lanes.
+    """
+    return 1 if jax.default_backend() == "cpu" else 64
 
 
 @functools.lru_cache(maxsize=32)
-def episode_runner(domain: Domain, config: PlannerConfig, num_devices: int | None = None):
+def episode_runner(domain: Domain, config: PlannerConfig, lanes: int | None = None):
     """The jitted `(seed_key, indices int32[E], instances[E]) -> EpisodeResult[E]`.
 
-    With more than one device the episode axis is sharded over a 1-D mesh; E must then be a
-    multiple of the device count (`run_episodes` pads for you).
+    Episodes run `lanes` at a time (vmapped) in a loop on each device; with more than one
+    device the episode axis is sharded over a 1-D mesh, so E must be a multiple of the
+    device count (`run_episodes` and `evaluate` pad for you).
     """
-    devices = jax.devices()[: num_devices or len(jax.devices())]
-    fn = functools.partial(_run_batch, domain, config)
+    devices = jax.devices()
+    fn = functools.partial(_run_batch, domain, config, lanes or default_lanes())
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("episodes",))
         spec = jax.sharding.PartitionSpec("episodes")
         fn = jax.shard_map(fn, mesh=mesh, in_specs=(jax.sharding.PartitionSpec(), spec, spec),
-                           out_specs=spec)
+                           out_specs=spec, check_vma=False)
     return jax.jit(fn)
 
 

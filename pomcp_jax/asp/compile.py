@@ -412,6 +412,11 @@ class _Compiler:
                             if pred.types[i] is None:
                                 pred.types[i] = dom
                                 changed = True
+        if len(self.entities) == 1:  # arguments only ever constant: the one entity domain
+            (only,) = self.entities
+            for pred in self.preds.values():
+                if pred.kind in ("derived", "chosen"):
+                    pred.types = [only if t is None else t for t in pred.types]
         for heads, body, loc in self.clauses():
             for atom in heads + tuple(l.atom for l in body if isinstance(l, AtomLit)):
                 pred = self.preds.get(atom.key)
@@ -589,6 +594,7 @@ class _Compiler:
         return UnsatStep(clause.frame, clause.expr(), con.loc)
 
     def compile_choice(self, choice: Choice) -> ChoiceStep:
+        choice = _unbounded_choice_locally(choice)
         keys: list[Key] = []
         for element in choice.elements:
             if element.atom.key not in keys:
@@ -675,6 +681,25 @@ class _Compiler:
         free = tuple(i for i, n in enumerate(clause.frame.names) if n not in tuple_entities)
         cond = E.Reduce("any", clause.expr(), free)
         return CostStep(atom.key, weak.level, clause.frame, E.Where(cond, weight), head, loc)
+
+
+def _unbounded_choice_locally(choice: Choice) -> Choice:
+    """`{ p(X) : c } :- body(X).` without bounds is `{ p(X) : c, body(X) }.`
+
+    Each ground instance of the body gives its own choice; without bounds any subset of the
+    union of their candidates is an answer, which is what the rewritten rule says. With
+    bounds the instances constrain separately, so shared variables stay rejected.
+    """
+    if choice.upper is not None or choice.lower not in (None, 0) or not choice.body:
+        return choice
+    body_vars = {v.name for lit in choice.body for v in _lit_vars(lit)}
+    element_vars = {v.name for e in choice.elements
+                    for lit in (AtomLit(e.atom),) + e.condition for v in _lit_vars(lit)}
+    if not body_vars & element_vars:
+        return choice
+    elements = tuple(dataclasses.replace(e, condition=e.condition + choice.body)
+                     for e in choice.elements)
+    return dataclasses.replace(choice, elements=elements, body=())
 
 
 def _lit_vars(lit) -> tuple[Var, ...]:

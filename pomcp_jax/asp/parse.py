@@ -318,7 +318,9 @@ class _Parser:
     # statements
 
     def statement(self, node: A.AST) -> None:
-        self.loc = Loc(self.file, node.location.begin.line)
+        origin = node.location.begin.filename
+        self.loc = Loc(origin if origin not in ("<string>", "") else self.file,
+                       node.location.begin.line)
         kind = node.ast_type
         if kind == A.ASTType.Program:
             if node.name != "base" or len(node.parameters):

@@ -1,0 +1,175 @@
+"""Evaluate a planner on many episodes: chunked batched runs, timings, summary statistics.
+
+Used by `pomcp-jax run`, `trace`, `sweep` and `pipeline`. Compilation is timed apart from
+running (the first chunk's executable is built ahead with `.lower().compile()`), and the
+episodes are cut into equal chunks so that one executable serves them all and a progress bar
+can move. Episode i is the same whatever the chunking (see `episode.episode_key`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import multiprocessing
+import os
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from pomcp_jax import rng
+from pomcp_jax.config import PlannerConfig
+from pomcp_jax.domain import Domain
+from pomcp_jax.episode import EpisodeResult, episode_runner, sample_instances
+from pomcp_jax.progress import Progress
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """The outcome of `evaluate`: per-episode results (numpy, leading axis E) and timings."""
+
+    domain: Domain
+    config: PlannerConfig
+    seed: int
+    results: EpisodeResult
+    compile_s: float
+    run_s: float
+    workers: int = 1
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON-ready summary (also what `pomcp-jax run --json` writes)."""
+        r = self.results
+        n = int(r.steps.shape[0])
+        disc, undisc = r.discounted_return.astype(float), r.undiscounted_return.astype(float)
+        steps = int(r.steps.sum())
+        return {
+            "domain": self.domain.name,
+            "domain_params": {f.name: getattr(self.domain, f.name)
+                              for f in dataclasses.fields(self.domain)},
+            "episodes": n,
+            "sims": self.config.num_simulations,
+            "particles": self.config.num_particles,
+            "seed": self.seed,
+            **_stats("discounted_return", disc),
+            **_stats("undiscounted_return", undisc),
+            "steps_mean": float(r.steps.mean()),
+            "steps_total": steps,
+            "depletions": int(r.depletions.sum()),
+            "compile_s": self.compile_s,
+            "run_s": self.run_s,
+            "sims_per_s": self.config.num_simulations * steps / max(self.run_s, 1e-9),
+            "devices": len(jax.devices()),
+            "workers": self.workers,
+            "config": self.config.describe(),
+            "versions": versions(),
+        }
+
+
+def _stats(name: str, x: np.ndarray) -> dict[str, float]:
+    n = x.shape[0]
+    std = float(x.std(ddof=1)) if n > 1 else 0.0
+    return {f"{name}_mean": float(x.mean()), f"{name}_std": std,
+            f"{name}_stderr": std / math.sqrt(n) if n else float("nan")}
+
+
+def versions() -> dict[str, str]:
+    """Versions of everything that can change the numbers."""
+    import clingo
+
+    import pomcp_jax
+
+    return {"pomcp_jax": pomcp_jax.__version__, "jax": jax.__version__,
+            "jaxlib": jax.lib.__version__ if hasattr(jax.lib, "__version__") else "",
+            "numpy": np.__version__, "clingo": clingo.__version__,
+            "python": platform.python_version(), "backend": jax.default_backend()}
+
+
+def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
+             batch: int | None = None, first_episode: int = 0, workers: int = 1,
+             progress: bool = True) -> Evaluation:
+    """Plays episodes first_episode .. first_episode + episodes - 1 with `config`.
+
+    Args:
+      seed: seeds the instances and the planner; episode i is the same for every `batch`
+        and `workers`.
+      batch: episodes per jitted call (default: about episodes / (4 * workers), at most 8),
+        rounded up to a multiple of the device count.
+      workers: processes to spread the chunks over. On CPU, XLA runs one executable on one
+        thread even with several host devices, so processes are how a run uses every core
+        (measured: 2 processes gave 1.5x the throughput of 1 on this 2-core machine).
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if batch is not None and batch < 1:
+        raise ValueError(f"batch must be >= 1, got {batch}")
+    config = config.validate(domain)
+    batch = batch or max(1, min(8, math.ceil(episodes / (4 * workers))))
+    devices = len(jax.devices())
+    batch = devices * math.ceil(min(batch, episodes) / devices)
+    task = functools.partial(_run_chunk, domain, config, seed, batch, episodes, first_episode)
+    starts = list(range(0, episodes, batch))
+    parts: dict[int, tuple] = {}
+    with Progress(episodes, "episodes", enabled=progress) as bar:
+        if workers == 1:
+            for start in starts:
+                parts[start] = task(start)
+                bar.update(min(batch, episodes - start))
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(min(workers, len(starts)), mp_context=context,
+                                     initializer=_single_threaded_worker) as pool:
+                futures = {pool.submit(task, start): start for start in starts}
+                for future in as_completed(futures):
+                    start = futures[future]
+                    parts[start] = future.result()
+                    bar.update(min(batch, episodes - start))
+    ordered = [parts[s] for s in starts]
+    results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
+    compile_s = max(p[1] for p in ordered)
+    run_s = max(p[3] for p in ordered) - min(p[2] for p in ordered)
+    return Evaluation(domain=domain, config=config, seed=seed, results=results,
+                      compile_s=compile_s, run_s=run_s, workers=workers)
+
+
+_COMPILED: dict = {}
+
+
+def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int, episodes: int,
+               first_episode: int, start: int) -> tuple[EpisodeResult, float, float, float]:
+    """One chunk: (numpy results, compile seconds (0 if cached), start time, end time)."""
+    key = rng.key(seed)
+    indices = first_episode + np.minimum(np.arange(start, start + batch), episodes - 1)
+    indices = jnp.asarray(indices, jnp.int32)
+    args = (key, indices, sample_instances(domain, key, indices))
+    compile_s = 0.0
+    cache_key = (domain, config, batch)
+    if cache_key not in _COMPILED:
+        t0 = time.perf_counter()
+        _COMPILED[cache_key] = episode_runner(domain, config).lower(*args).compile()
+        compile_s = time.perf_counter() - t0
+    t0 = time.time()
+    out = jax.device_get(_COMPILED[cache_key](*args))
+    t1 = time.time()
+    take = min(batch, episodes - start)
+    return jax.tree_util.tree_map(lambda x: x[:take], out), compile_s, t0, t1
+
+
+def _single_threaded_worker() -> None:
+    """Worker processes run one XLA thread each, so W workers fill W cores."""
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
+                               + " --xla_cpu_multi_thread_eigen=false"
+                               + " intra_op_parallelism_threads=1")
+
+
+def default_workers() -> int:
+    """One worker process per core on CPU; one process on accelerators."""
+    if jax.default_backend() != "cpu":
+        return 1
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
