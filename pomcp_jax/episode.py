@@ -12,6 +12,7 @@ instances and the same initial states (paired comparisons).
 from __future__ import annotations
 
 import functools
+from typing import Any
 
 import chex
 import jax
@@ -39,6 +40,9 @@ class EpisodeResult:
       rewards: float32[T], 0 after the last step.
       features: the root features of every step (dict of [T, ...] arrays), or {} unless
         `config.record_features`.
+      states: the real state before every step (a State with leading axis T, for labellers
+        that need the observable part, e.g. the agent's cell), or {} unless
+        `config.record_features`.
     """
 
     discounted_return: jax.Array
@@ -49,6 +53,7 @@ class EpisodeResult:
     observations: jax.Array
     rewards: jax.Array
     features: dict
+    states: Any
 
 
 def episode_key(seed_key: rng.Key, index: jax.Array | int) -> rng.Key:
@@ -71,10 +76,12 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
     state = domain.sample_state(k_state, instance)
     particles = domain.initial_belief(k_belief, instance, config.num_particles)
     summary = domain.initial_summary(instance)
-    features = {}
+    features, states = {}, {}
     if config.record_features:
         root = domain.features(summary, state, instance)
         features = {k: jnp.zeros((horizon,) + v.shape, v.dtype) for k, v in root.items()}
+        states = jax.tree_util.tree_map(lambda x: jnp.zeros((horizon,) + x.shape, x.dtype),
+                                        state)
     init = dict(
         t=jnp.zeros((), jnp.int32), state=state, particles=particles, summary=summary,
         done=jnp.zeros((), bool), discounted=jnp.zeros((), jnp.float32),
@@ -82,7 +89,7 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         depletions=jnp.zeros((), jnp.int32),
         actions=jnp.full((horizon,), -1, jnp.int32),
         observations=jnp.full((horizon,), -1, jnp.int32),
-        rewards=jnp.zeros((horizon,), jnp.float32), features=features,
+        rewards=jnp.zeros((horizon,), jnp.float32), features=features, states=states,
     )
 
     def running(c):
@@ -100,10 +107,11 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         next_summary = domain.update_summary(summary, state, action, obs, instance)
         particles, depleted = belief.update(k_update, domain, instance, c["particles"],
                                             action, obs, next_summary, next_state)
-        recorded = c["features"]
+        recorded, states = c["features"], c["states"]
         if config.record_features:
             root = domain.features(root_summary, state, instance)
             recorded = {k: recorded[k].at[t].set(root[k]) for k in recorded}
+            states = jax.tree_util.tree_map(lambda buf, x: buf.at[t].set(x), states, state)
         return dict(
             t=t + 1, state=next_state, particles=particles, summary=next_summary, done=done,
             discounted=c["discounted"] + c["weight"] * reward,
@@ -112,7 +120,7 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
             depletions=c["depletions"] + depleted.astype(jnp.int32),
             actions=c["actions"].at[t].set(action),
             observations=c["observations"].at[t].set(obs),
-            rewards=c["rewards"].at[t].set(reward), features=recorded,
+            rewards=c["rewards"].at[t].set(reward), features=recorded, states=states,
         )
 
     c = jax.lax.while_loop(running, act, init)
@@ -120,6 +128,7 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         discounted_return=c["discounted"], undiscounted_return=c["undiscounted"],
         steps=c["t"], depletions=c["depletions"], actions=c["actions"],
         observations=c["observations"], rewards=c["rewards"], features=c["features"],
+        states=c["states"],
     )
 
 
