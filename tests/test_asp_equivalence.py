@@ -25,7 +25,8 @@ MINI = Signature(
     entities=(("rock", 3),),
     values=(("lvl", (0, 1, 2, 3)),),
     features=(Predicate("g", ROCK, "lvl"), Predicate("d", ROCK, "lvl"), Predicate("s", ROCK),
-              Predicate("m", ROCK), Predicate("n", (), "lvl"), Predicate("flag")),
+              Predicate("m", ROCK), Predicate("n", (), "lvl"), Predicate("flag"),
+              Predicate("e", ("rock", "rock"))),
     actions=(ActionAtom("a0", 0), ActionAtom("a1", 1), ActionAtom("a2", 2),
              ActionAtom("pick", 3, ROCK), ActionAtom("chk", 4, ROCK, offset_arg=True)),
 )
@@ -40,6 +41,8 @@ class _Gen:
         self.fresh = 0
         self.derived: list[str] = []  # unary, choice-independent
         self.nullary: list[str] = []  # 0-ary, choice-independent
+        self.pairs = False  # pr/2 defined
+        self.tags = 0
 
     def var(self, stem: str) -> str:
         self.fresh += 1
@@ -71,6 +74,10 @@ class _Gen:
             choices += ["gd", "neg", "neg", "valcmp", "arith", "gconst", "entcmp"]
         if self.derived:
             choices += ["der"]
+        if self.pairs and v is not None:
+            choices += ["pair"]
+        if v is not None:
+            choices += ["edge"]
         if self.nullary:
             choices += ["null"]
         kind = r.choice(choices)
@@ -104,6 +111,13 @@ class _Gen:
             return [f"g({v},{r.randint(0, 3)})"]
         if kind == "entcmp":
             return [f"{v} {r.choice(OPS)} {r.randint(0, 2)}"]
+        if kind == "edge":
+            s = self.var("S")
+            return r.choice([[f"e({v},{s})"], [f"e({s},{v})", f"not s({s})"], [f"e({v},{v})"],
+                             [f"not e({v},{r.randint(0, 2)})"], [f"e(_,{v})"]])
+        if kind == "pair":
+            return [r.choice([f"pr({v},_)", f"pr(_,{v})", f"pr({v},{v})",
+                              f"not pr({v},{r.randint(0, 2)})"])]
         if kind == "der":
             p = r.choice(self.derived)
             if v is not None:
@@ -121,6 +135,10 @@ class _Gen:
         self.r.shuffle(lits)
         return ", ".join(lits)
 
+    def tag(self) -> int:
+        self.tags += 1
+        return self.tags
+
     def program(self) -> str:
         r = self.r
         lines = []
@@ -134,18 +152,40 @@ class _Gen:
         if r.random() < 0.5:
             lines.append(f"q0 :- {self.body(None, r.randint(1, 2))}.")
             self.nullary.append("q0")
+        if r.random() < 0.3:
+            for head in r.sample(["pr(R,S) :- e(R,S)", "pr(S,R) :- e(R,S)", "pr(R,R) :- s(R)",
+                                  f"pr({r.randint(0, 2)},R) :- m(R)"], r.randint(1, 3)):
+                extra = self.literal("R")
+                lines.append(f"{head}, {', '.join(extra)}.")
+            self.pairs = True
         chosen = r.random() < 0.7
         if chosen:
-            elements = " ; ".join(f"t(R) : {self.body('R', r.randint(0, 1))}"
-                                  for _ in range(r.randint(1, 2)))
+            parts = [f"t(R) : {self.body('R', r.randint(0, 1))}"
+                     for _ in range(r.randint(1, 2))]
+            if r.random() < 0.2:
+                parts.append(f"t({r.randint(0, 2)}) : {self.body(None, 1)}")
+            nullary_choice = r.random() < 0.2
+            if nullary_choice:
+                parts.append(f"w : {self.body(None, 1)}")
+            elements = " ; ".join(parts)
             lower = r.choice(["", "", "0", "1", "1", "2"])
             upper = r.choice(["", "1", "1", "2", "3"])
             head = f"{lower}{{ {elements} }}{upper}"
             if r.random() < 0.4:
                 head += f" :- {self.body(None, 1)}"
+            if r.random() < 0.15:  # per-instance choice, global variable R
+                head = f"{{ t(R) }} :- {self.body('R', 1)}"
+                nullary_choice = False
             lines.append(head + ".")
             levels = [1, 2, 3]
-            for tag in range(r.randint(0, 3)):
+            if nullary_choice:
+                lines.append(f":~ w. [{r.randint(-2, 2)}@{r.choice(levels)}, {self.tag()}]")
+            if r.random() < 0.2:
+                c = r.randint(0, 2)
+                lines.append(f":~ t({c}), {self.body(None, 1)}. "
+                             f"[{r.randint(-2, 2)}@{r.choice(levels)}, {self.tag()}]")
+            for _ in range(r.randint(0, 3)):
+                tag = self.tag()
                 lits = ["t(R)"]
                 weight = str(r.randint(-2, 2))
                 terms = [str(tag), "R"]
@@ -160,12 +200,21 @@ class _Gen:
                     s = self.var("S")
                     lits += [f"s({s})"]
                     terms.append(s)
-                lines.append(f":~ {', '.join(lits)}. [{weight}@{r.choice(levels)}, "
-                             f"{', '.join(terms)}]")
+                level = r.choice(levels)
+                if r.random() < 0.2:
+                    lines.append(f"#minimize {{ {weight}@{level}, {', '.join(terms)} : "
+                                 f"{', '.join(lits)} }}.")
+                else:
+                    lines.append(f":~ {', '.join(lits)}. [{weight}@{level}, "
+                                 f"{', '.join(terms)}]")
             if r.random() < 0.2:
                 lines.append(f":- t(R), {self.body('R', 0)}.")
             if r.random() < 0.2:
                 lines.append("u(R) :- t(R), g(R,V), V >= 1.")
+        second = r.random() < 0.2
+        if second:
+            lines.append(f"{{ t2(R) : {self.body('R', 1)} }} {r.choice(['', '1', '2'])}.")
+            lines.append(f":~ t2(R), d(R,V). [V-1@2, {self.tag()}, R]")
         if r.random() < 0.15:
             lines.append(f":- {self.body(None, 1)}.")
         for head in ("a0", "a1", "a2", "pick(R)", "chk(R)"):
@@ -174,6 +223,8 @@ class _Gen:
                 body = self.body(lit_var, r.randint(0, 2))
                 if chosen and r.random() < 0.5:
                     dep = "u" if "u(R)" in "\n".join(lines) and r.random() < 0.5 else "t"
+                    if second and r.random() < 0.4:
+                        dep = "t2"
                     body = (f"{dep}(R), " if lit_var == "R" else f"{dep}(_), ") + body
                 lines.append(f"{head} :- {body}.")
         return "\n".join(lines) + "\n"
@@ -231,5 +282,17 @@ def test_generator_exercises_choices_weak_constraints_and_negation():
     texts = [_Gen(random.Random(i)).program() for i in range(200)]
     joined = "\n".join(texts)
     for construct in (":~", "{ t(R)", "not ", "<=", "@3", "-V", ":- t(R)", "u(R) :- t(R)",
-                      "chk(R) :- t(R)", "not s(_)"):
+                      "chk(R) :- t(R)", "not s(_)", "#minimize", "t2(R)", "w :", "pr(R,R)",
+                      "e(R,R)", ":~ t(0)", "{ t(R) } :-"):
         assert construct in joined, construct
+
+
+def test_jax_evaluation_equals_numpy_evaluation_on_random_programs():
+    for i in range(5):
+        compiled = compile_rules(_Gen(random.Random(1000 + i)).program(), MINI)
+        contexts = random_contexts(MINI, 16, i)
+        want_mask, want = compiled.evaluate(contexts, xp=np)
+        got_mask, got = compiled.evaluate(contexts)
+        np.testing.assert_array_equal(np.asarray(got_mask), want_mask)
+        for name in want:
+            np.testing.assert_array_equal(np.asarray(got[name]), want[name])
