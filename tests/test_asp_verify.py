@@ -135,3 +135,36 @@ def test_cli_verify_paper_rocksample_rules_on_5000_random_contexts(capsys):
                      "--size", "12", "--rocks", "4", "--random", "5000"])
     assert code == 0
     assert "contexts checked: 5000\ndisagreements: 0" in capsys.readouterr().out
+
+
+def _walk_features(domain, episodes: int, steps: int, seed: int) -> dict[str, np.ndarray]:
+    """Feature arrays of the states of a few random legal walks (consistent contexts)."""
+    step, features = jax.jit(domain.step), jax.jit(domain.features)
+    update, legal = jax.jit(domain.update_summary), jax.jit(domain.legal_actions)
+    rng = np.random.default_rng(seed)
+    key = jax.random.PRNGKey(seed)
+    out = []
+    for _ in range(episodes):
+        key, k1, k2 = jax.random.split(key, 3)
+        instance = domain.sample_instance(k1)
+        state = domain.sample_state(k2, instance)
+        summary = domain.initial_summary(instance)
+        for _ in range(steps):
+            out.append({k: np.asarray(v) for k, v in features(summary, state, instance).items()})
+            key, k3 = jax.random.split(key)
+            action = jnp.int32(rng.choice(np.flatnonzero(np.asarray(legal(state, instance)))))
+            after, obs, _, done = step(k3, state, action, instance)
+            summary = update(summary, state, action, obs, instance)
+            state = after
+            if bool(done):
+                break
+    return {k: np.stack([o[k] for o in out]) for k in out[0]}
+
+
+@pytest.mark.parametrize("name,path", [("rocksample", "rules/rocksample_paper.lp"),
+                                       ("battery", "rules/battery_paper.lp")])
+def test_shipped_rules_agree_with_clingo_on_features_of_real_domain_states(name, path):
+    domain = domains.make(name)
+    contexts = _walk_features(domain, episodes=3, steps=15, seed=5)
+    report = verify_rules(path, domain.signature, contexts)
+    assert report.checked >= 15 and report.disagreements == 0, report.text()

@@ -37,9 +37,12 @@ class ClingoEngine:
         reach = [a.action + (sizes[a.args[0]] if a.offset_arg else 1)
                  for a in signature.actions]
         self.num_actions = num_actions if num_actions is not None else max(reach, default=0)
+        used = _mentioned(program)
         decls = []
-        self.layout = []  # (feature name, entity shape, value range or None, first literal)
+        self.layout = []  # (feature, entity shape, value range or None) of the used features
         for pred in signature.features:
+            if pred.name not in used:
+                continue  # never read by the rules: no atoms, no assumptions
             shape = tuple(sizes[d] for d in pred.args)
             vals = values[pred.value] if pred.value is not None else None
             for index in itertools.product(*(range(n) for n in shape)):
@@ -108,6 +111,23 @@ class ClingoEngine:
         for a in hits or ():
             out[a] = True
         return out
+
+
+def _mentioned(program: Program) -> set[str]:
+    """Names of the predicates the program's statements read or write."""
+    names = set()
+    for statement in (program.rules + program.constraints + program.choices + program.weaks
+                      + program.externals):
+        for field in ("head", "atom"):
+            atom = getattr(statement, field, None)
+            if atom is not None:
+                names.add(atom.name)
+        bodies = [getattr(statement, "body", ()), getattr(statement, "condition", ())]
+        bodies += [e.condition for e in getattr(statement, "elements", ())]
+        names.update(e.atom.name for e in getattr(statement, "elements", ()))
+        for body in bodies:
+            names.update(lit.atom.name for lit in body if hasattr(lit, "atom"))
+    return names
 
 
 def clingo_mask_fn(program: str | os.PathLike | Program, signature: Signature,
