@@ -1,0 +1,364 @@
+"""The planner on cases with known answers: tree invariants, UCB, priors, beliefs, episodes."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import domains
+from pomcp_jax import belief, rng
+from pomcp_jax.config import PlannerConfig, RulePrior
+from pomcp_jax.episode import run_episode, run_episodes, sample_instances
+from pomcp_jax.search import search
+from pomcp_jax.tree import (UNVISITED, add_root, backup, best_action, discounted_returns,
+                            empty_tree, expand, q_values, ucb_action)
+
+TIGER = domains.make("tiger")
+ROCKS = domains.make("rocksample", layout="paper-12x4")
+
+
+@chex.dataclass(frozen=True)
+class ArmState:
+    done: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class Bandit:
+    """A one-step problem: arm i pays `payout[i]` (plus noise) and ends the episode."""
+
+    name: ClassVar[str] = "bandit"
+    payout: tuple[float, ...] = (0.0, 1.0, 3.0, 2.0)
+    noise: float = 1.0
+    num_observations: ClassVar[int] = 1
+    discount: ClassVar[float] = 1.0
+    reward_range: ClassVar[float] = 4.0
+    max_steps: ClassVar[int] = 1
+    signature: ClassVar = None
+
+    @property
+    def num_actions(self):
+        return len(self.payout)
+
+    @property
+    def action_names(self):
+        return tuple(f"arm{i}" for i in range(self.num_actions))
+
+    def sample_instance(self, key):
+        return ArmState(done=jnp.zeros((), bool))
+
+    def sample_state(self, key, instance):
+        return ArmState(done=jnp.zeros((), bool))
+
+    def initial_belief(self, key, instance, n):
+        return ArmState(done=jnp.zeros((n,), bool))
+
+    def initial_summary(self, instance):
+        return jnp.zeros(())
+
+    def step(self, key, state, action, instance):
+        reward = jnp.asarray(self.payout)[action] + self.noise * (rng.uniform(key) - 0.5)
+        return ArmState(done=jnp.ones((), bool)), jnp.zeros((), jnp.int32), reward, True
+
+    def obs_likelihood(self, state, action, obs, instance):
+        return jnp.ones(())
+
+    def legal_actions(self, state, instance):
+        return jnp.ones((self.num_actions,), bool)
+
+    def preferred_actions(self, state, summary, instance):
+        return self.legal_actions(state, instance)
+
+    def update_summary(self, summary, state, action, obs, instance):
+        return summary
+
+    def summary_from_particles(self, particles, summary, instance):
+        return summary
+
+    def sample_from_summary(self, key, summary, state, instance, n):
+        return self.initial_belief(key, None, n)
+
+    def features(self, summary, state, instance):
+        return {}
+
+
+def _root_search(domain, config, seed=0, particles=None):
+    config = config.validate(domain)
+    key = rng.key(seed)
+    instance = domain.sample_instance(key)
+    state = domain.sample_state(rng.fold_in(key, 1), instance)
+    if particles is None:
+        particles = domain.initial_belief(rng.fold_in(key, 2), instance, config.num_particles)
+    summary = domain.initial_summary(instance)
+    return jax.jit(lambda k: search(k, domain, config, instance, particles, state, summary))(
+        rng.fold_in(key, 3))
+
+
+def test_tiger_tree_has_one_node_per_simulation_and_root_visits_sum_to_simulations():
+    tree = _root_search(TIGER, PlannerConfig(num_simulations=300))
+    assert int(tree.num_nodes) == 301
+    assert int(tree.node_visits[0]) == 300
+    assert float(tree.visits[0].sum()) == 300.0
+
+
+def test_no_edge_is_written_twice():
+    tree = _root_search(ROCKS, PlannerConfig(num_simulations=500))
+    children = np.asarray(tree.children).ravel()
+    linked = children[children != UNVISITED]
+    assert len(linked) == len(set(linked)) == int(tree.num_nodes) - 1
+    assert set(linked) == set(range(1, int(tree.num_nodes)))
+
+
+def test_node_visits_equal_the_visits_of_their_incoming_edge():
+    tree = _root_search(ROCKS, PlannerConfig(num_simulations=400))
+    children = np.asarray(tree.children)
+    visits = np.asarray(tree.visits)
+    node_visits = np.asarray(tree.node_visits)
+    for node, action in zip(*np.nonzero((children != UNVISITED).any(axis=2))):
+        kids = children[node, action][children[node, action] != UNVISITED]
+        # Every simulation through an edge either stops at it or enters one of its children.
+        assert node_visits[kids].sum() <= visits[node, action]
+
+
+def test_ucb_picks_an_unvisited_action_before_any_visited_one():
+    tree = empty_tree(4, 3, 1)
+    tree = add_root(tree, jnp.zeros(3, bool), 0.0, 0.0)
+    tree = tree.replace(visits=tree.visits.at[0].set(jnp.array([5.0, 0.0, 3.0])),
+                        return_sum=tree.return_sum.at[0].set(jnp.array([500.0, 0.0, 300.0])),
+                        node_visits=tree.node_visits.at[0].set(8))
+    picks = jax.vmap(lambda k: ucb_action(k, tree, 0, jnp.ones(3, bool), 1.0))(
+        jax.vmap(rng.key)(jnp.arange(50)))
+    assert set(np.asarray(picks)) == {1}
+
+
+def test_ucb_breaks_ties_at_random_among_the_best():
+    tree = add_root(empty_tree(4, 4, 1), jnp.zeros(4, bool), 0.0, 0.0)
+    allowed = jnp.array([True, True, False, True])
+    picks = np.asarray(jax.vmap(lambda k: ucb_action(k, tree, 0, allowed, 1.0))(
+        jax.vmap(rng.key)(jnp.arange(600))))
+    counts = np.bincount(picks, minlength=4)
+    assert counts[2] == 0
+    assert all(150 < c < 250 for c in counts[[0, 1, 3]])
+
+
+def test_ucb_score_follows_the_formula():
+    tree = add_root(empty_tree(4, 2, 1), jnp.zeros(2, bool), 0.0, 0.0)
+    # Q = 1 with N = 4 and Q = 0 with N = 1 at N(h) = 5: bonuses c*sqrt(ln 6 / N).
+    tree = tree.replace(visits=tree.visits.at[0].set(jnp.array([4.0, 1.0])),
+                        return_sum=tree.return_sum.at[0].set(jnp.array([4.0, 0.0])),
+                        node_visits=tree.node_visits.at[0].set(5))
+    c_equal = 1.0 / (np.sqrt(np.log(6.0)) * (1.0 - 0.5))  # the c where both scores tie
+    pick = lambda c: int(ucb_action(rng.key(0), tree, 0, jnp.ones(2, bool), c))  # noqa: E731
+    assert pick(0.9 * c_equal) == 0
+    assert pick(1.1 * c_equal) == 1
+
+
+def test_one_step_problem_finds_the_best_arm():
+    bandit = Bandit()
+    tree = _root_search(bandit, PlannerConfig(num_simulations=400))
+    q = np.asarray(q_values(tree, 0))
+    assert int(best_action(rng.key(0), tree, jnp.ones(4, bool))) == 2
+    np.testing.assert_allclose(q, bandit.payout, atol=0.35)
+
+
+def test_tiger_listens_first_at_enough_simulations():
+    # c = reward range (110) is small against Tiger's rollout returns (hundreds), which lets
+    # UCB lock onto an early leader; with c on the scale of the returns the known answer holds.
+    config = PlannerConfig(num_simulations=2048, exploration=600.0).validate(TIGER)
+    instance = TIGER.sample_instance(rng.key(0))
+    state = TIGER.sample_state(rng.key(1), instance)
+    summary = TIGER.initial_summary(instance)
+
+    def first_action(key):
+        particles = TIGER.initial_belief(key, instance, 2048)
+        tree = search(key, TIGER, config, instance, particles, state, summary)
+        return best_action(key, tree, jnp.ones(3, bool))
+
+    actions = jax.jit(jax.vmap(first_action))(jax.vmap(rng.key)(jnp.arange(8)))
+    assert set(np.asarray(actions)) == {0}
+
+
+def test_discounted_returns_match_a_python_loop():
+    rewards = jnp.array([1.0, -2.0, 0.5, 0.0, 0.0])
+    got = np.asarray(discounted_returns(rewards, jnp.int32(3), jnp.float32(4.0), 0.9))
+    expect, ret = [], 4.0
+    for r in [0.5, -2.0, 1.0]:
+        ret = r + 0.9 * ret
+        expect.append(ret)
+    np.testing.assert_allclose(got[:3], expect[::-1], rtol=1e-6)
+
+
+def test_backup_adds_returns_to_exactly_the_path_edges():
+    tree = add_root(empty_tree(4, 2, 1), jnp.zeros(2, bool), 0.0, 0.0)
+    tree = expand(tree, 0, 1, 0, jnp.zeros(2, bool), 0.0, 0.0, jnp.bool_(True))
+    tree = backup(tree, jnp.array([0, 1, 0]), jnp.array([1, 0, 0]),
+                  jnp.array([1.0, 2.0, 0.0]), jnp.int32(2), jnp.float32(10.0), 0.5)
+    np.testing.assert_allclose(np.asarray(tree.visits[:2]), [[0, 1], [1, 0]])
+    # Edge (1, 0): 2 + 0.5 * 10 = 7; edge (0, 1): 1 + 0.5 * 7 = 4.5.
+    np.testing.assert_allclose(np.asarray(tree.return_sum[:2]), [[0, 4.5], [7, 0]])
+    np.testing.assert_array_equal(np.asarray(tree.node_visits[:2]), [1, 1])
+
+
+def test_expand_without_do_changes_nothing_visible():
+    tree = add_root(empty_tree(3, 2, 2), jnp.zeros(2, bool), 0.0, 0.0)
+    same = expand(tree, 0, 1, 1, jnp.ones(2, bool), 10.0, 20.0, jnp.bool_(False))
+    assert int(same.num_nodes) == 1 and int(same.children[0, 1, 1]) == UNVISITED
+
+
+def _rules_config(mask_fn, **kw):
+    return PlannerConfig(num_simulations=300, tree_knowledge="rules",
+                         rules=RulePrior(mask_fn, "test"), prior_count=7.0,
+                         prior_value=3.0, **kw)
+
+
+def test_rule_prior_sits_exactly_where_the_mask_says():
+    # Suggest east and the check of every rock whose guess is <= 50. At the root every guess
+    # is 50; below (check i, good) rock i's guess rises above 50, below (check i, bad) it
+    # falls: the child's prior must follow exactly, and nothing else may carry a prior.
+    def mask(features):
+        checks = features["guess"] <= 50
+        return jnp.concatenate([jnp.array([False, True, False, False, False]), checks])
+
+    tree = _root_search(ROCKS, _rules_config(mask))
+    prior = np.asarray(tree.prior_mask)
+    children = np.asarray(tree.children)
+    assert prior[0].tolist() == [False, True, False, False, False, True, True, True, True]
+    assert not prior[: int(tree.num_nodes), [0, 2, 3, 4]].any()
+    seen = 0
+    for rock in range(4):
+        for obs, suggested in ((1, False), (2, True)):
+            child = children[0, 5 + rock, obs]
+            if child != UNVISITED:
+                seen += 1
+                expect = [r != rock or suggested for r in range(4)]
+                assert prior[child, 5:].tolist() == expect
+    assert seen >= 6
+    visits, sums = np.asarray(tree.visits), np.asarray(tree.return_sum)
+    # A prior adds exactly prior_count visits: the rest of an edge's visits are whole
+    # simulations, so at most the root's 300.
+    real = visits - 7.0 * prior
+    assert (real >= 0).all() and np.allclose(real, np.round(real))
+
+
+def test_prior_counts_and_values_start_suggested_actions_only():
+    def mask(features):
+        return jnp.array([True] + [False] * 8)
+
+    config = dataclasses.replace(_rules_config(mask, max_depth=1), num_simulations=1)
+    tree = _root_search(ROCKS, config)
+    visits = np.asarray(tree.visits[0])
+    sums = np.asarray(tree.return_sum[0])
+    # North starts at N = 7, sum 7 * 3; the one simulation tried an unvisited action (N = 0
+    # scores +inf), so exactly one other action has one real visit.
+    assert visits[0] == 7.0 and sums[0] == pytest.approx(21.0)
+    others = np.delete(visits, 0)
+    assert sorted(others.tolist()) == [0.0] * 7 + [1.0]
+
+
+def test_preferred_knowledge_uses_the_classic_prior_value_of_one():
+    config = PlannerConfig(num_simulations=10, tree_knowledge="preferred").validate(ROCKS)
+    assert config.prior_value == 1.0 and config.prior_count == 10.0
+    rules = PlannerConfig(tree_knowledge="rules", rules=RulePrior(lambda f: f)).validate(ROCKS)
+    assert rules.prior_value == ROCKS.reward_range
+
+
+@pytest.mark.parametrize("bad, message", [
+    (dict(num_simulations=0), "simulations must be >= 1"),
+    (dict(num_particles=0), "particles must be >= 1"),
+    (dict(tree_knowledge="smart"), "unknown tree knowledge"),
+    (dict(rollout_knowledge="rules"), "unknown rollout knowledge"),
+    (dict(tree_knowledge="rules"), "needs a rules function"),
+    (dict(prior_count=-1.0), "prior count"),
+])
+def test_impossible_configs_are_one_line_errors(bad, message):
+    with pytest.raises(ValueError, match=message):
+        PlannerConfig(**bad).validate(ROCKS)
+
+
+def test_particle_update_matches_bayes_after_listening():
+    instance = TIGER.sample_instance(rng.key(0))
+    particles = TIGER.initial_belief(rng.key(1), instance, 20000)
+    state = TIGER.sample_state(rng.key(2), instance)
+    summary = TIGER.update_summary(TIGER.initial_summary(instance), state, 0, 0, instance)
+    new, depleted = belief.update(rng.key(3), TIGER, instance, particles, jnp.int32(0),
+                                  jnp.int32(0), summary, state)
+    assert not bool(depleted)
+    assert abs(float(jnp.mean(new.tiger == 0)) - 0.85) < 0.015
+
+
+def test_depleted_belief_is_rebuilt_from_the_summary_and_counted():
+    instance = ROCKS.sample_instance(rng.key(0))
+    state = ROCKS.sample_state(rng.key(1), instance)
+    particles = ROCKS.initial_belief(rng.key(2), instance, 64)
+    # Every particle says rock 0 is worthless; then a perfect check (distance 0 reads right
+    # always) reports it good: no particle survives.
+    particles = particles.replace(valuable=particles.valuable & ~jnp.uint32(1))
+    on_rock = state.replace(pos=instance.rock_pos[0])
+    particles = particles.replace(pos=jnp.broadcast_to(instance.rock_pos[0], (64, 2)))
+    summary = ROCKS.initial_summary(instance)
+    summary = ROCKS.update_summary(summary, on_rock, jnp.int32(5), jnp.int32(1), instance)
+    new, depleted = belief.update(rng.key(3), ROCKS, instance, particles, jnp.int32(5),
+                                  jnp.int32(1), summary, on_rock)
+    assert bool(depleted)
+    assert bool(jnp.all((new.valuable & 1) == 1))  # rebuilt from the exact posterior
+    assert bool(jnp.all(new.pos == instance.rock_pos[0]))
+
+
+def test_systematic_resampling_follows_the_weights():
+    weights = jnp.array([0.0, 1.0, 3.0, 0.0])
+    index = np.asarray(belief.systematic_resample(rng.key(0), jnp.tile(weights, 250)))
+    counts = np.bincount(index % 4, minlength=4)
+    assert counts[0] == counts[3] == 0
+    assert abs(counts[2] / counts[1] - 3.0) < 0.05
+
+
+def test_episodes_are_deterministic_per_seed_and_independent_of_batching():
+    config = PlannerConfig(num_simulations=64)
+    key = rng.key(5)
+    indices = jnp.arange(4)
+    instances = sample_instances(ROCKS, key, indices)
+    a = run_episodes(key, ROCKS, instances, config)
+    b = run_episodes(key, ROCKS, instances, config)
+    c = run_episodes(key, ROCKS, jax.tree_util.tree_map(lambda x: x[2:], instances), config,
+                     indices=indices[2:])
+    np.testing.assert_array_equal(a.actions, b.actions)
+    np.testing.assert_array_equal(a.actions[2:], c.actions)
+    np.testing.assert_array_equal(a.discounted_return[2:], c.discounted_return)
+
+
+def test_episode_bookkeeping_is_consistent():
+    config = PlannerConfig(num_simulations=64, record_features=True)
+    key = rng.key(1)
+    out = run_episodes(key, ROCKS, sample_instances(ROCKS, key, jnp.arange(2)), config)
+    for e in range(2):
+        steps = int(out.steps[e])
+        rewards = np.asarray(out.rewards[e])
+        assert (np.asarray(out.actions[e, :steps]) >= 0).all()
+        assert (np.asarray(out.actions[e, steps:]) == -1).all()
+        assert float(out.undiscounted_return[e]) == pytest.approx(rewards.sum(), abs=1e-4)
+        disc = (rewards * 0.95 ** np.arange(rewards.size)).sum()
+        assert float(out.discounted_return[e]) == pytest.approx(disc, abs=1e-3)
+        assert int(out.features["dist"][e, 0].min()) >= 0
+
+
+def test_run_episode_is_traced_once_across_episodes():
+    config = PlannerConfig(num_simulations=16).validate(TIGER)
+    traced = chex.assert_max_traces(n=1)(
+        lambda key, inst: run_episode(key, TIGER, config, inst))
+    fn = jax.jit(traced)
+    instance = TIGER.sample_instance(rng.key(0))
+    for seed in range(3):
+        jax.block_until_ready(fn(rng.key(seed), instance))
+
+
+def test_battery_episode_reaches_the_goal_with_legal_knowledge():
+    battery = domains.make("battery", length=10)
+    key = rng.key(0)
+    out = run_episodes(key, battery, sample_instances(battery, key, jnp.arange(2)),
+                       PlannerConfig(num_simulations=256))
+    assert bool(jnp.all(out.discounted_return > 80))
