@@ -1,0 +1,52 @@
+"""`pomcp-jax trace`: play episodes like `run` and save every step for the learner.
+
+The file format is described in `pomcp_jax.traces`. With `--append` the new episodes go after
+those already in the file (same domain and signature, else an error); the write is atomic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from pomcp_jax.commands._common import (add_domain_arguments, add_planner_arguments,
+                                        add_run_arguments, config_from_args, domain_from_args)
+
+HELP = "play POMCP episodes and save root features, actions and rewards as a trace file"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_domain_arguments(parser)
+    add_planner_arguments(parser)
+    add_run_arguments(parser)
+    parser.add_argument("--out", required=True, help="the trace file (.npz) to write")
+    parser.add_argument("--append", action="store_true",
+                        help="add the episodes to an existing trace file")
+
+
+def main(args: argparse.Namespace) -> int:
+    from pomcp_jax.evaluate import default_workers, evaluate
+    from pomcp_jax.traces import from_evaluation, load_traces, save_traces
+
+    domain = domain_from_args(args)
+    if domain.signature is None:
+        raise ValueError(f"domain {domain.name!r} has no feature map: nothing to trace")
+    if args.append:
+        import os
+
+        if os.path.exists(args.out):
+            load_traces(args.out)  # fail before playing if the file is unusable
+    config = config_from_args(args, domain, record_features=True)
+    t0 = time.time()
+    evaluation = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
+                          batch=args.batch, workers=args.workers or default_workers(),
+                          progress=not args.no_progress)
+    wall = time.time() - t0
+    traces = save_traces(from_evaluation(evaluation, wall_s=wall), args.out,
+                         append=args.append)
+    s = evaluation.summary()
+    print(f"{args.out}: {traces.num_episodes} episodes, {traces.num_steps} steps "
+          f"({len(traces.meta['runs'])} run(s)); this run: {s['episodes']} episodes, "
+          f"discounted return {s['discounted_return_mean']:.3f} ± "
+          f"{s['discounted_return_std']:.3f}, {wall:.1f} s")
+    return 0
