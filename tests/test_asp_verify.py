@@ -8,6 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import domains
 from pomcp_jax import cli
@@ -168,3 +170,30 @@ def test_shipped_rules_agree_with_clingo_on_features_of_real_domain_states(name,
     contexts = _walk_features(domain, episodes=3, steps=15, seed=5)
     report = verify_rules(path, domain.signature, contexts)
     assert report.checked >= 15 and report.disagreements == 0, report.text()
+
+
+def _rock_contexts():
+    """Hypothesis contexts for 4 rocks, biased to the thresholds the paper's rules test."""
+    rocks = 4
+
+    def vec(values):
+        return st.lists(st.sampled_from(values), min_size=rocks, max_size=rocks).map(np.array)
+
+    flags = st.lists(st.booleans(), min_size=rocks, max_size=rocks).map(np.array)
+    return st.fixed_dictionaries({
+        "guess": vec([0, 10, 40, 50, 60, 70, 80, 90, 100]), "dist": vec([0, 1, 2, 5, 8, 9, 22]),
+        "delta_x": vec([-11, -1, 0, 1, 11]), "delta_y": vec([-11, -1, 0, 1, 11]),
+        "min_dist": flags, "max_dist": flags, "best_guess": flags, "worst_guess": flags,
+        "sampled": flags, "num_sampled": st.sampled_from([0, 25, 50, 75, 100]).map(np.array)})
+
+
+_PAPER_ROCKS = compile_rules("rules/rocksample_paper.lp", ROCKSAMPLE)
+_PAPER_TEXT = pathlib.Path("rules/rocksample_paper.lp").read_text()
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(_rock_contexts())
+def test_paper_rocksample_rules_equal_clingo_on_threshold_biased_contexts(ctx):
+    want = clingo_suggested(_PAPER_TEXT, context_facts(ctx, ROCKSAMPLE), ROCKSAMPLE)
+    got = set(np.flatnonzero(_PAPER_ROCKS.mask(ctx, xp=np)).tolist())
+    assert got == want, context_facts(ctx, ROCKSAMPLE)

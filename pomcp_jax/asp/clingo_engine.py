@@ -132,20 +132,29 @@ def _mentioned(program: Program) -> set[str]:
 
 def clingo_mask_fn(program: str | os.PathLike | Program, signature: Signature,
                    num_actions: int | None = None):
-    """`features -> bool[A]` that calls clingo through `jax.pure_callback` (jit/vmap ok).
+    """`features -> bool[..., A]` that calls clingo through `jax.pure_callback` (jit/vmap ok).
 
-    Under `vmap` the callback runs once per context (`vmap_method="sequential"`).
+    Leading batch axes (and `vmap`, as `vmap_method="broadcast_all"`) reach the host as one
+    callback that loops over the contexts, so the per-context cost is the engine's own.
     """
     engine = ClingoEngine(program, signature, num_actions)
-    names = [p.name for p in signature.features]
+    preds = signature.features
+    count = engine.num_actions
 
     def host(*arrays):
-        return engine(dict(zip(names, arrays)))
+        arrays = [np.asarray(a) for a in arrays]
+        batch = arrays[0].shape[:arrays[0].ndim - len(preds[0].args)]
+        flat = [a.reshape((-1,) + a.shape[len(batch):]) for a in arrays]
+        out = np.zeros((flat[0].shape[0], count), bool)
+        for i in range(out.shape[0]):
+            out[i] = engine({p.name: a[i] for p, a in zip(preds, flat)})
+        return out.reshape(batch + (count,))
 
     def mask(features):
-        arrays = [jnp.asarray(features[n]) for n in names]
-        return jax.pure_callback(host, jax.ShapeDtypeStruct((engine.num_actions,), jnp.bool_),
-                                 *arrays, vmap_method="sequential")
+        arrays = [jnp.asarray(features[p.name]) for p in preds]
+        batch = arrays[0].shape[:arrays[0].ndim - len(preds[0].args)]
+        return jax.pure_callback(host, jax.ShapeDtypeStruct(batch + (count,), jnp.bool_),
+                                 *arrays, vmap_method="broadcast_all")
 
     mask.engine = engine
     return mask
