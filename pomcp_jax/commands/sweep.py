@@ -1,0 +1,51 @@
+"""`pomcp-jax sweep CONFIG --out results/NAME.csv`: run a grid of cells, resumably."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+HELP = "run a sweep config (experiments/*.toml); finished cells are kept, a rerun resumes"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("config", help="the sweep config (TOML), e.g. experiments/"
+                        "rocksample_particles.toml")
+    parser.add_argument("--out", help="results CSV (default results/NAME.csv, "
+                        "results/NAME_quick.csv with --quick)")
+    parser.add_argument("--quick", action="store_true",
+                        help="the config's small [quick] preset (minutes on 2 cores)")
+    parser.add_argument("--workers", type=int,
+                        help="processes per cell (default: one per core on CPU)")
+    parser.add_argument("--list", action="store_true",
+                        help="print the cells (id, done?, settings) and exit")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def default_out(sweep_name: str, quick: bool) -> str:
+    return os.path.join("results", sweep_name + ("_quick" if quick else "") + ".csv")
+
+
+def main(args: argparse.Namespace) -> int:
+    from pomcp_jax import sweep as sweeps
+
+    sweep = sweeps.load(args.config, quick=args.quick)
+    out = args.out or default_out(sweep.name, args.quick)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.list:
+        done = sweeps.read_results(out).cells
+        for cell in sweep.cells():
+            print(f"{cell.id}  {'done' if cell.id in done else 'todo'}  {cell.label()}")
+        return 0
+    from pomcp_jax.evaluate import default_workers
+
+    workers = args.workers or default_workers()
+    print(f"sweep {sweep.name} ({sweep.kind}, {len(sweep.cells())} cells) -> {out}",
+          file=sys.stderr)
+    report = sweeps.run(sweep, out, workers=workers, progress=not args.no_progress,
+                        log=lambda text: print(text, file=sys.stderr))
+    print(f"{out}: {report.ran} cells run, {report.skipped} already there, "
+          f"{report.total} in all ({report.seconds:.1f} s)")
+    return 0
