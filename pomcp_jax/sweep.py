@@ -563,7 +563,7 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
             log(f"{len(cells) - len(todo)} of {len(cells)} cells already in {out}; "
                 f"running {len(todo)}")
         context = Context(sweep=sweep, workers=workers, workdir=workdir_of(out))
-        with Progress(len(todo), "cells", enabled=progress) as bar:
+        with Progress(len(todo), "cells", enabled=progress and bool(todo)) as bar:
             for cell in todo:
                 metrics = runner(cell, context)
                 row = {"cell": cell.id, "sweep": sweep.name, **cell.settings, **metrics,

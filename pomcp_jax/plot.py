@@ -1,0 +1,276 @@
+"""Figures of sweep results, and the (paired) statistics they show.
+
+One results CSV is one paper figure. Points pool the per-episode returns of every row with
+the same x and series (several seeds make one larger sample), so a point's n is the number
+of episodes behind it. Error bars are mean ± std (the paper's convention) or a 95 % CI of the
+mean (normal approximation, 1.96 standard errors). The growth figure (the paper's Fig. 4c)
+uses paired differences: cells that differ only in knowledge share seeds and episode indices
+(`evaluate` gives episode i the same instance whatever the planner), so
+`growth = mean(r_i - b_i) / |mean(b_i)|` with error bars from the std of `r_i - b_i`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+
+import numpy as np
+
+from pomcp_jax.sweep import parse_number, read_results
+
+Z95 = 1.959963984540054
+X_CANDIDATES = ("sims", "particles", "size", "length", "rocks", "fraction", "prior_value",
+                "prior_count", "exploration", "half_efficiency")
+LOG2_AXES = ("sims", "particles")
+# Settings that never split a series: they are the sample (seed) or follow from others.
+NOT_SERIES = ("cell", "sweep", "seed", "rules", "rules_id", "fingerprint", "fixed", "traces",
+              "first_episode")
+LABELS = {"sims": "simulations per step (= particles)", "particles": "particles",
+          "size": "grid size N", "length": "path length L", "fraction": "examples used (%)",
+          "discounted_return": "discounted return", "growth": "growth of discounted return (%)",
+          "uncovered_pct": "non-covered examples (%)",
+          "distance": "rule distance to full-data rules"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Point:
+    """One plotted point: `center` ± (`low`, `high`) from `n` samples."""
+
+    x: float
+    center: float
+    low: float
+    high: float
+    n: int
+    std: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Series:
+    label: str
+    points: tuple[Point, ...]
+
+
+def load(path: str) -> tuple[list[dict], dict]:
+    """The rows of a results CSV and its meta (NAME.meta.json, {} if absent)."""
+    results = read_results(path)
+    if not results.rows:
+        raise ValueError(f"{path} has no finished cells to plot")
+    meta_path = os.path.splitext(path)[0] + ".meta.json"
+    meta = {}
+    if os.path.exists(meta_path):
+        with open(meta_path) as f:
+            meta = json.load(f)
+    return list(results.rows), meta
+
+
+def settings_of(rows: list[dict]) -> list[str]:
+    """The setting columns: those between `sweep` and the first metric (see Sweep.columns)."""
+    header = list(rows[0])
+    first_metric = next(i for i, c in enumerate(header) if c in ("n", "examples"))
+    return header[header.index("sweep") + 1:first_metric]
+
+
+def varying(rows: list[dict]) -> list[str]:
+    """Setting columns that take more than one value in `rows` (seeds etc. excluded)."""
+    if not rows:
+        return []
+    return [k for k in settings_of(rows)
+            if k not in NOT_SERIES and len({r[k] for r in rows}) > 1]
+
+
+def choose_x(rows: list[dict], meta: dict) -> str:
+    x = (meta.get("plot") or {}).get("x")
+    if x:
+        return x
+    moving = varying(rows)
+    for candidate in X_CANDIDATES:
+        if candidate in moving:
+            return candidate
+    raise ValueError("no setting varies across the rows: nothing to put on the x axis")
+
+
+def _series_key(row: dict, x: str, splits: list[str]) -> str:
+    parts = [row[k] if k == "knowledge" else f"{k}={row[k]}" for k in splits if k != x]
+    return ", ".join(parts) or "all"
+
+
+def _summarise(x: float, samples: np.ndarray, ci: bool, scale: float = 1.0) -> Point:
+    n = samples.shape[0]
+    mean = float(samples.mean()) * scale
+    std = float(samples.std(ddof=1)) * abs(scale) if n > 1 else 0.0
+    half = Z95 * std / math.sqrt(n) if ci else std
+    return Point(x=x, center=mean, low=mean - half, high=mean + half, n=n, std=std)
+
+
+def _returns(row: dict, column: str = "discounted_returns") -> np.ndarray:
+    return np.asarray(json.loads(row[column]), dtype=float)
+
+
+def return_series(rows: list[dict], x: str, ci: bool = False,
+                  metric: str = "discounted_returns") -> list[Series]:
+    """Mean return per (series, x), pooling the episodes of all rows (seeds) of a point."""
+    splits = [k for k in varying(rows) if k != x]
+    groups: dict[str, dict[float, list[np.ndarray]]] = {}
+    for row in rows:
+        key = _series_key(row, x, splits)
+        groups.setdefault(key, {}).setdefault(parse_number(row[x]), []).append(
+            _returns(row, metric))
+    return [Series(label, tuple(_summarise(xv, np.concatenate(parts), ci)
+                                for xv, parts in sorted(points.items())))
+            for label, points in sorted(groups.items(), key=lambda kv: _order(kv[0]))]
+
+
+def _order(label: str) -> tuple:
+    """Baselines first: pure, legal, preferred, then rule sets."""
+    for rank, name in enumerate(("pure", "legal", "preferred")):
+        if label.startswith(name):
+            return (rank, label)
+    return (9, label)
+
+
+def _pair_key(row: dict, x: str, splits: list[str]) -> tuple:
+    """What must match for two rows to be paired: everything but knowledge."""
+    return tuple(row[k] for k in [x, "seed", "first_episode", "episodes", *splits]
+                 if k in row and k != "knowledge")
+
+
+def paired_differences(rows: list[dict], x: str, baseline: str,
+                       metric: str = "discounted_returns") -> dict:
+    """{(label, x): (diffs[n], baseline returns[n])} pairing each row with the baseline row
+    that differs from it only in knowledge (same seed and episodes: same instances)."""
+    splits = [k for k in varying(rows) if k not in (x, "knowledge")]
+    base = {_pair_key(r, x, splits): r for r in rows if r["knowledge"] == baseline}
+    if not base:
+        have = sorted({r["knowledge"] for r in rows})
+        raise ValueError(f"no rows with baseline knowledge {baseline!r} (have: "
+                         f"{', '.join(have)})")
+    out: dict[tuple[str, float], list[tuple[np.ndarray, np.ndarray]]] = {}
+    label_splits = [k for k in varying(rows) if k != x]
+    for row in rows:
+        if row["knowledge"] == baseline:
+            continue
+        partner = base.get(_pair_key(row, x, splits))
+        if partner is None:
+            continue
+        b, r = _returns(partner, metric), _returns(row, metric)
+        key = (_series_key(row, x, label_splits), parse_number(row[x]))
+        out.setdefault(key, []).append((r - b, b))
+    return {k: (np.concatenate([d for d, _ in v]), np.concatenate([b for _, b in v]))
+            for k, v in out.items()}
+
+
+def growth_series(rows: list[dict], x: str, baseline: str, ci: bool = False) -> list[Series]:
+    """The paper's growth rate (%): paired mean difference over |baseline mean|."""
+    groups: dict[str, list[Point]] = {}
+    for (label, xv), (diffs, base) in paired_differences(rows, x, baseline).items():
+        scale = 100.0 / max(abs(float(base.mean())), 1e-9)
+        groups.setdefault(label, []).append(_summarise(xv, diffs, ci, scale))
+    return [Series(label, tuple(sorted(points, key=lambda p: p.x)))
+            for label, points in sorted(groups.items())]
+
+
+def learn_series(rows: list[dict], x: str, metric: str, ci: bool = False) -> list[Series]:
+    """A learn sweep's metric (non-covered %, distance) per x, over seeds."""
+    splits = [k for k in varying(rows) if k not in (x, "seed")]
+    groups: dict[str, dict[float, list[float]]] = {}
+    for row in rows:
+        value = parse_number(row[metric])
+        if math.isnan(value):
+            continue
+        groups.setdefault(_series_key(row, x, splits), {}).setdefault(
+            parse_number(row[x]), []).append(value)
+    return [Series(label, tuple(_summarise(xv, np.asarray(v), ci)
+                                for xv, v in sorted(points.items())))
+            for label, points in sorted(groups.items())]
+
+
+def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
+    """A Markdown table: per point n, mean ± std, 95 % CI and the paired difference to the
+    baseline (mean and 95 % CI), the numbers docs/results.md quotes."""
+    pairs = ({} if baseline is None or not any(r["knowledge"] == baseline for r in rows)
+             else paired_differences(rows, x, baseline))
+    lines = [(f"| {x} | knowledge | n | mean ± std | 95 % CI | paired diff vs {baseline} "
+             "(95 % CI) |"), "|---|---|---|---|---|---|"]
+    for series in return_series(rows, x):
+        for p in series.points:
+            half = Z95 * p.std / math.sqrt(p.n) if p.n > 1 else 0.0
+            diff = ""
+            if (series.label, p.x) in pairs:
+                d = pairs[(series.label, p.x)][0]
+                dh = Z95 * d.std(ddof=1) / math.sqrt(d.size) if d.size > 1 else 0.0
+                diff = f"{d.mean():+.2f} ({d.mean() - dh:+.2f}, {d.mean() + dh:+.2f})"
+            lines.append(f"| {_fmt_x(p.x)} | {series.label} | {p.n} | {p.center:.2f} ± "
+                         f"{p.std:.2f} | ({p.center - half:.2f}, {p.center + half:.2f}) | "
+                         f"{diff} |")
+    return "\n".join(lines)
+
+
+def _fmt_x(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+
+def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
+         y: str | None = None, baseline: str | None = None, title: str | None = None) -> str:
+    """Draws the figure of the results at `path` into `out` (PNG, PDF, SVG by extension).
+
+    y: "return" (default for evaluate sweeps), "undiscounted", "growth" (needs a baseline,
+    default "legal"), or for learn sweeps "uncovered_pct,distance" (the default: two panels).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows, meta = load(path)
+    spec = meta.get("plot") or {}
+    x = x or choose_x(rows, meta)
+    if x not in rows[0]:
+        raise ValueError(f"{path} has no column {x!r} for the x axis")
+    kind = meta.get("kind") or ("learn" if "uncovered_pct" in rows[0] else "evaluate")
+    y = y or spec.get("y") or ("uncovered_pct,distance" if kind == "learn" else "return")
+    panels = [p.strip() for p in y.split(",")] if kind == "learn" else [y]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.4), squeeze=False)
+    band = "95 % CI" if ci else "mean ± std"
+    for ax, panel in zip(axes[0], panels):
+        if kind == "learn":
+            if panel not in rows[0]:
+                raise ValueError(f"{path} has no column {panel!r}")
+            series, ylabel = learn_series(rows, x, panel, ci), LABELS.get(panel, panel)
+        elif panel == "growth":
+            base = baseline or spec.get("baseline") or "legal"
+            series = growth_series(rows, x, base, ci)
+            ylabel = f"{LABELS['growth']} vs {base}"
+            ax.axhline(0.0, color="grey", lw=0.8)
+        elif panel in ("return", "undiscounted"):
+            metric = "discounted_returns" if panel == "return" else "undiscounted_returns"
+            series = return_series(rows, x, ci, metric)
+            ylabel = "discounted return" if panel == "return" else "undiscounted return"
+        else:
+            raise ValueError(f"unknown y {panel!r}; choose return, undiscounted or growth")
+        for s in series:
+            xs = np.array([p.x for p in s.points])
+            c = np.array([p.center for p in s.points])
+            lo, hi = np.array([p.low for p in s.points]), np.array([p.high for p in s.points])
+            line, = ax.plot(xs, c, marker="o", label=s.label)
+            ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18)
+        if x in LOG2_AXES or spec.get("log2"):
+            ax.set_xscale("log", base=2)
+            ticks = sorted({p.x for s in series for p in s.points})
+            ax.set_xticks(ticks, [f"$2^{{{round(math.log2(t))}}}$" for t in ticks])
+        ax.set_xlabel(spec.get("xlabel") or LABELS.get(x, x))
+        ax.set_ylabel(f"{spec.get('ylabel') or ylabel} ({band})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(title="knowledge" if kind != "learn" else None, fontsize="small")
+    ns = sorted({p.n for ax_series in [series] for s in ax_series for p in s.points})
+    n_text = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}..{ns[-1]}"
+    fig.suptitle(f"{title or spec.get('title') or meta.get('figure') or meta.get('name', '')}"
+                 f"  ({n_text} per point)", fontsize="medium")
+    fig.tight_layout()
+    directory = os.path.dirname(out)
+    if directory:
+        os.makedirs(directory, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
