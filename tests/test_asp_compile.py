@@ -26,14 +26,14 @@ def _rocks(**overrides):
 
 
 def _suggested(rules, ctx):
-    return set(np.flatnonzero(np.asarray(rules.mask(ctx))).tolist())
+    return set(np.flatnonzero(np.asarray(rules.mask(ctx, xp=np))).tolist())
 
 
 def test_paper_rules_move_east_towards_the_adjacent_rock_and_check_it():
     rules = compile_rules(PAPER, ROCKSAMPLE)
     ctx = _rocks(dist=[1, 9, 9, 9], delta_x=[1, 0, 0, 0], min_dist=[True, False, False, False])
     assert _suggested(rules, ctx) == {1, 5}  # east, check(0)
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, False, False, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, False, False, False]
 
 
 def test_paper_rules_prefer_the_min_dist_rock_with_the_higher_guess_at_level_two():
@@ -42,14 +42,14 @@ def test_paper_rules_prefer_the_min_dist_rock_with_the_higher_guess_at_level_two
     # level 2 gives rock 0 cost -10 and rock 1 cost 0, so rock 0 wins despite any distance.
     ctx = _rocks(guess=[10, 80, 50, 50], dist=[1, 6, 9, 9], delta_x=[-1, 3, 0, 0],
                  min_dist=[True, False, False, False])
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, False, False, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, False, False, False]
     assert _suggested(rules, ctx) == {3, 5}  # west, check(0)
 
 
 def test_paper_rules_keep_every_tied_target_brave():
     rules = compile_rules(PAPER, ROCKSAMPLE)
     ctx = _rocks(guess=[70, 70, 50, 50], dist=[4, 4, 9, 9], delta_x=[2, -2, 0, 0])
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, True, False, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, True, False, False]
     assert _suggested(rules, ctx) == {1, 3}  # east and west: both optimal targets
 
 
@@ -75,7 +75,7 @@ def test_choice_without_weak_constraints_makes_every_candidate_brave():
     rules = compile_rules("{ target(R) : guess(R,V), V >= 60 }. east :- target(R), dist(R,0).",
                           ROCKSAMPLE)
     ctx = _rocks(guess=[60, 70, 0, 0], dist=[3, 0, 0, 0])
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, True, False, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, True, False, False]
     assert _suggested(rules, ctx) == {1}
 
 
@@ -92,10 +92,10 @@ def test_zero_cost_candidates_are_brave_when_the_bounds_allow():
     rules = compile_rules(text, ROCKSAMPLE)
     ctx = _rocks(guess=[60, 60, 60, 0], dist=[0, 0, 0, 5])
     # three zero-cost candidates, at most two chosen: every one is in some optimum
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, True, True, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, True, True, False]
     ctx = _rocks(guess=[60, 60, 60, 0], dist=[0, 2, 2, 5])
     # only rock 0 is free; choosing nothing else is strictly better
-    assert np.asarray(rules.derived(ctx)["target"]).tolist() == [True, False, False, False]
+    assert np.asarray(rules.derived(ctx, xp=np)["target"]).tolist() == [True, False, False, False]
 
 
 def test_mask_accepts_leading_batch_axes():
