@@ -533,9 +533,40 @@ class Report:
     seconds: float
 
 
+def parse_only(items: list[str]) -> dict[str, set[str]]:
+    """`["knowledge=legal,rules:paper", "sims=256"]` -> {setting: allowed values as text}."""
+    only: dict[str, set[str]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        if not sep or not key or not values:
+            raise ValueError(f"--only takes SETTING=V1,V2, got {item!r}")
+        only.setdefault(key.strip(), set()).update(v.strip() for v in values.split(","))
+    return only
+
+
+def select(sweep: Sweep, only: dict[str, set[str]] | None) -> list[Cell]:
+    """The cells of `sweep` whose settings match `only` (all cells when None)."""
+    cells = sweep.cells()
+    if not only:
+        return cells
+    for key in only:
+        if key not in sweep.setting_keys:
+            raise ValueError(f"--only: no setting {key!r}; have {', '.join(sweep.setting_keys)}")
+    def text(value: Any) -> str:
+        return "" if value is None else (repr(value) if isinstance(value, float) else str(value))
+    picked = [c for c in cells
+              if all(text(c.settings[k]) in v or str(c.settings[k]) in v
+                     for k, v in only.items())]
+    if not picked:
+        raise ValueError("--only matches no cell of the grid")
+    return picked
+
+
 def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: int = 1,
-        progress: bool = True, log: Callable[[str], None] | None = None) -> Report:
-    """Runs every cell of `sweep` not yet in `out`, appending each row as it finishes.
+        progress: bool = True, log: Callable[[str], None] | None = None,
+        only: dict[str, set[str]] | None = None) -> Report:
+    """Runs every cell of `sweep` (or those matching `only`) not yet in `out`, appending each
+    row as it finishes.
 
     `runner(cell, context) -> metrics` defaults to `evaluate_cell` / `learn_cell` by kind;
     tests inject a cheap one.
@@ -557,7 +588,7 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
                 f.flush()
                 os.fsync(f.fileno())
         write_meta(sweep, out)
-        cells = sweep.cells()
+        cells = select(sweep, only)
         todo = [c for c in cells if c.id not in results.cells]
         if len(todo) < len(cells):
             log(f"{len(cells) - len(todo)} of {len(cells)} cells already in {out}; "

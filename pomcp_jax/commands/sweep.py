@@ -18,6 +18,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the config's small [quick] preset (minutes on 2 cores)")
     parser.add_argument("--workers", type=int,
                         help="processes per cell (default: one per core on CPU)")
+    parser.add_argument("--only", action="append", default=[], metavar="SETTING=V1,V2",
+                        help="run only the cells with these values (repeatable), e.g. "
+                             "--only knowledge=legal,rules:paper; the ids are the grid's, "
+                             "so a later full run skips them")
     parser.add_argument("--list", action="store_true",
                         help="print the cells (id, done?, settings) and exit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -34,9 +38,10 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or default_out(sweep.name, args.quick)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    only = sweeps.parse_only(args.only)
     if args.list:
         done = sweeps.read_results(out).cells
-        for cell in sweep.cells():
+        for cell in sweeps.select(sweep, only):
             print(f"{cell.id}  {'done' if cell.id in done else 'todo'}  {cell.label()}")
         return 0
     from pomcp_jax.evaluate import default_workers
@@ -45,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"sweep {sweep.name} ({sweep.kind}, {len(sweep.cells())} cells) -> {out}",
           file=sys.stderr)
     report = sweeps.run(sweep, out, workers=workers, progress=not args.no_progress,
-                        log=lambda text: print(text, file=sys.stderr))
+                        log=lambda text: print(text, file=sys.stderr), only=only)
     print(f"{out}: {report.ran} cells run, {report.skipped} already there, "
           f"{report.total} in all ({report.seconds:.1f} s)")
     return 0
