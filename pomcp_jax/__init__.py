@@ -1,3 +1,27 @@
-"""pomcp-jax: batch POMCP in JAX, guided by ASP rules learned from its own executions."""
+"""pomcp-jax: batch POMCP in JAX, guided by ASP rules learned from its own executions.
+
+The public API, for scripts and notebooks:
+
+    import domains
+    from pomcp_jax import PlannerConfig, RulePrior, evaluate
+    rocks = domains.make("rocksample", layout="paper-12x4")
+    rules = RulePrior.from_file("rules/rocksample_paper.lp", rocks.signature,
+                                rocks.num_actions)
+    run = evaluate(rocks, PlannerConfig(num_simulations=1024, tree_knowledge="rules",
+                                        rules=rules), seed=0, episodes=10)
+    run.summary()["discounted_return_mean"]
+"""
 
 __version__ = "0.1.0"
+
+from pomcp_jax.asp import compile_rules, verify_rules  # noqa: E402
+from pomcp_jax.config import PlannerConfig, RulePrior  # noqa: E402
+from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances  # noqa: E402
+from pomcp_jax.evaluate import Evaluation, evaluate  # noqa: E402
+from pomcp_jax.search import search  # noqa: E402
+from pomcp_jax.tree import Tree  # noqa: E402
+
+__all__ = [
+    "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree", "compile_rules",
+    "evaluate", "run_episode", "run_episodes", "sample_instances", "search", "verify_rules",
+]

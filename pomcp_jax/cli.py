@@ -25,7 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
     for name in (n for n in names if not n.startswith("_")):
         module = importlib.import_module(f"{commands.__name__}.{name}")
-        cmd = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        # argparse %-formats help strings, so a literal "95 %" must be escaped.
+        cmd = sub.add_parser(name, help=module.HELP.replace("%", "%%"), description=module.HELP)
         module.add_arguments(cmd)
         cmd.set_defaults(run=module.main)
     return parser

@@ -1,0 +1,71 @@
+"""`pomcp-jax compare`: the same episodes with and without a rule prior, side by side."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+
+import numpy as np
+
+from pomcp_jax.commands._common import (add_domain_arguments, add_run_arguments, rule_prior,
+                                        write_json)
+
+HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior "
+        "(defaults: paper-12x4, the paper's rules, 1024 simulations, 10 episodes)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_domain_arguments(parser, required=False)
+    add_run_arguments(parser)
+    parser.set_defaults(domain="rocksample", episodes=10)
+    parser.add_argument("--rules", help="rule file (default: rules/<domain>_paper.lp)")
+    parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
+    parser.add_argument("--prior-count", type=float, default=10.0)
+    parser.add_argument("--prior-value", type=float, help="default: c (the paper)")
+    parser.add_argument("--json", metavar="OUT", help="also write both summaries as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    from pomcp_jax.commands._common import domain_from_args
+    from pomcp_jax.config import PlannerConfig
+    from pomcp_jax.evaluate import default_workers, evaluate
+
+    if args.domain == "rocksample" and not (args.layout or args.size):
+        args.layout = "paper-12x4"
+    domain = domain_from_args(args)
+    rules_path = args.rules or f"rules/{domain.name}_paper.lp"
+    legal = PlannerConfig(num_simulations=args.sims)
+    rules = dataclasses.replace(
+        legal, tree_knowledge="rules", rules=rule_prior(rules_path, domain),
+        prior_count=args.prior_count, prior_value=args.prior_value)
+    workers = args.workers or default_workers()
+    runs = {}
+    for name, config in (("legal", legal), ("rules", rules)):
+        print(f"{name}: {args.episodes} episodes of {domain.name} at {args.sims} simulations")
+        runs[name] = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
+                              batch=args.batch, workers=workers,
+                              progress=not args.no_progress)
+    print(format_comparison(runs))
+    if args.json:
+        write_json(args.json, {name: run.summary() for name, run in runs.items()})
+    return 0
+
+
+def format_comparison(runs: dict) -> str:
+    """A table of returns and timings per run, plus the paired difference of the last two."""
+    lines = [f"{'knowledge':<10} {'discounted return':>26} {'steps':>6} {'compile s':>10} "
+             f"{'run s':>8} {'sims/s':>10}"]
+    for name, run in runs.items():
+        s = run.summary()
+        lines.append(f"{name:<10} {s['discounted_return_mean']:>9.2f} ± "
+                     f"{s['discounted_return_std']:5.2f} (se {s['discounted_return_stderr']:4.2f})"
+                     f" {s['steps_mean']:>6.1f} {s['compile_s']:>10.2f} {s['run_s']:>8.2f} "
+                     f"{s['sims_per_s']:>10,.0f}")
+    (a_name, a), (b_name, b) = list(runs.items())[-2:]
+    diff = b.results.discounted_return - a.results.discounted_return
+    se = diff.std(ddof=1) / math.sqrt(len(diff)) if len(diff) > 1 else float("nan")
+    lines.append(f"paired difference {b_name} - {a_name}: {np.mean(diff):+.2f} "
+                 f"(95% CI {np.mean(diff) - 1.96 * se:+.2f} .. {np.mean(diff) + 1.96 * se:+.2f},"
+                 f" n={len(diff)})")
+    return "\n".join(lines)

@@ -1,0 +1,56 @@
+"""The command line as a user meets it: help for every command, one-line errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from pomcp_jax import cli
+
+
+def _commands():
+    parser = cli.build_parser()
+    return sorted(parser._subparsers._group_actions[0].choices)
+
+
+def test_top_level_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["--help"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    for name in ("run", "compare", "domains", "verify", "compile"):
+        assert name in out
+
+
+@pytest.mark.parametrize("command", _commands())
+def test_every_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli.main([command, "--help"])
+    assert stop.value.code == 0
+    assert "usage: pomcp-jax " + command in capsys.readouterr().out
+
+
+def test_domains_lists_every_domain(capsys):
+    assert cli.main(["domains"]) == 0
+    out = capsys.readouterr().out
+    assert "rocksample:" in out and "battery:" in out and "tiger:" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--domain", "rocksample", "--sims", "0"], "simulations must be >= 1"),
+    (["run", "--domain", "rocksample", "--particles", "0"], "particles must be >= 1"),
+    (["run", "--domain", "rocksample", "--tree-knowledge", "rules"], "needs a rules function"),
+    (["run", "--domain", "rocksample", "--layout", "nowhere"], "nowhere"),
+    (["run", "--domain", "rocksample", "--size", "3", "--rocks", "20"], "rocks"),
+    (["run", "--domain", "battery", "--length", "0"], "length"),
+    (["run", "--domain", "battery", "--size", "5"], "--size does not apply"),
+    (["run", "--domain", "rocksample", "--rules", "rules/rocksample_paper.lp"],
+     "--rules needs --tree-knowledge rules"),
+    (["run", "--domain", "rocksample", "--tree-knowledge", "rules", "--rules", "missing.lp"],
+     "rules file not found"),
+    (["run", "--domain", "tiger", "--episodes", "0"], "episodes must be >= 1"),
+])
+def test_impossible_options_are_one_line_errors(argv, message, capsys):
+    assert cli.main(argv + ["--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
