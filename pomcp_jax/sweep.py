@@ -166,9 +166,7 @@ class Sweep:
     def _cell(self, point: dict) -> Cell:
         s = {**self.fixed, **point}
         s["domain"] = self.domain
-        for key in FLOAT_KEYS:  # 10 and 10.0 are the same setting, and the same cell
-            if isinstance(s.get(key), int) and not isinstance(s.get(key), bool):
-                s[key] = float(s[key])
+        s = normalized(s)
         if self.kind == "learn":
             s["traces"] = digest(self.trace_recipe(s))
             settings = {k: s.get(k) for k in self.setting_keys}
@@ -208,6 +206,15 @@ class Cell:
         shown = {k: v for k, v in self.settings.items()
                  if v is not None and k not in ("domain", "rules_id", "traces")}
         return " ".join(f"{k}={v}" for k, v in shown.items())
+
+
+def normalized(settings: dict) -> dict:
+    """10 and 10.0 are the same setting, hence the same cell and the same fingerprint."""
+    out = dict(settings)
+    for key in FLOAT_KEYS:
+        if isinstance(out.get(key), int) and not isinstance(out.get(key), bool):
+            out[key] = float(out[key])
+    return out
 
 
 def canonical(obj: Any) -> str:
@@ -283,7 +290,7 @@ def from_dict(raw: dict, quick: bool = False, source: str = "") -> Sweep:
             raise ValueError(f"{axis!r} is both a grid axis and a fixed setting")
         fixed.pop(axis, None)
     rules = _rulesets(raw.get("rules", {}), source)
-    sweep = Sweep(name=name, kind=kind, domain=domain, fixed=fixed, grid=grid, rules=rules,
+    sweep = Sweep(name=name, kind=kind, domain=domain, fixed=normalized(fixed), grid=grid, rules=rules,
                   traces=traces, learn=learn, plot=plot,
                   description=head.get("description", ""), figure=head.get("figure", ""),
                   source=source)
@@ -359,6 +366,10 @@ def _check_values(sweep: Sweep) -> None:
     """Catches impossible settings now, not hours into the sweep."""
     from pomcp_jax.config import ROLLOUT_KNOWLEDGE
 
+    if sweep.kind == "evaluate":
+        axis = dict(sweep.grid).get("knowledge", (sweep.fixed.get("knowledge"),))
+        for knowledge in axis:
+            _check_knowledge(knowledge, sweep.rules)
     cells = sweep.cells()
     for cell in cells:
         s = cell.settings
@@ -369,14 +380,6 @@ def _check_values(sweep: Sweep) -> None:
             if not (isinstance(s["fraction"], (int, float)) and 0 < s["fraction"] <= 1):
                 raise ValueError(f"fraction must be in (0, 1], got {s['fraction']!r}")
             continue
-        knowledge = s["knowledge"]
-        if not (knowledge in BASIC_KNOWLEDGE or knowledge.startswith("rules")):
-            raise ValueError(f"unknown knowledge {knowledge!r}; choose from pure, legal, "
-                             "preferred, rules:NAME")
-        if knowledge.startswith("rules") and s["rules"] not in sweep.rules:
-            have = ", ".join(sweep.rules) or "none"
-            raise ValueError(f"knowledge {knowledge!r} names no rule set of [rules] "
-                             f"(have: {have})")
         if s["rollout_knowledge"] not in ROLLOUT_KNOWLEDGE:
             raise ValueError(f"unknown rollout knowledge {s['rollout_knowledge']!r}")
         for key in ("sims", "episodes"):
@@ -390,6 +393,20 @@ def _check_values(sweep: Sweep) -> None:
     ids = [c.id for c in cells]
     if len(set(ids)) != len(ids):
         raise ValueError("two grid points describe the same cell")
+
+
+def _check_knowledge(knowledge: Any, rules: dict) -> None:
+    if not isinstance(knowledge, str) or not (knowledge in BASIC_KNOWLEDGE
+                                              or knowledge.split(":")[0] == "rules"):
+        raise ValueError(f"unknown knowledge {knowledge!r}; choose from pure, legal, "
+                         "preferred, rules:NAME")
+    name = knowledge.partition(":")[2]
+    if knowledge == "rules" and len(rules) != 1:
+        raise ValueError("knowledge 'rules' needs exactly one rule set in [rules]; "
+                         "name one as rules:NAME")
+    if name and name not in rules:
+        raise ValueError(f"knowledge {knowledge!r} names no rule set of [rules] "
+                         f"(have: {', '.join(rules) or 'none'})")
 
 
 # ---- the results file ------------------------------------------------------------------------

@@ -1,0 +1,288 @@
+"""Sweeps: config validation, stable cell ids, resume after a kill, refusal of mixed rows."""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import random
+
+import pytest
+
+from pomcp_jax import cli
+from pomcp_jax import sweep as sweeps
+
+CONFIG = """
+[sweep]
+name = "t"
+[domain]
+name = "rocksample"
+size = 5
+rocks = 2
+[run]
+episodes = {episodes}
+[rules]
+paper = "rules/rocksample_paper.lp"
+[grid]
+seed = [0, 1]
+sims = [16, 32, 64]
+knowledge = ["legal", "rules:paper"]
+[quick]
+run = {{ episodes = 2 }}
+grid = {{ sims = [16] }}
+"""
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(autouse=True)
+def _in_repo(monkeypatch):
+    monkeypatch.chdir(REPO)  # rule paths in configs are relative to the repository root
+
+
+def write_config(tmp_path, text=None, episodes=3, name="t.toml"):
+    path = tmp_path / name
+    path.write_text(text if text is not None else CONFIG.format(episodes=episodes))
+    return str(path)
+
+
+def fake_metrics(cell):
+    """Deterministic numbers derived from the cell, so a rerun row equals the first one."""
+    n = cell.settings["episodes"]
+    base = cell.settings["sims"] / 16 + (cell.settings["knowledge"] != "legal")
+    returns = [base + i + cell.settings["seed"] for i in range(n)]
+    return {"n": n, "discounted_return_mean": sum(returns) / n,
+            "discounted_returns": returns, "undiscounted_returns": returns,
+            "steps": [1] * n}
+
+
+class Killed(Exception):
+    pass
+
+
+def killing_runner(after: int):
+    """A runner that 'dies' (raises) when asked for cell number `after` (0-based)."""
+    count = {"n": 0}
+
+    def runner(cell, context):
+        if count["n"] == after:
+            raise Killed
+        count["n"] += 1
+        return fake_metrics(cell)
+    return runner
+
+
+def rows_of(out):
+    return sweeps.read_results(out).rows
+
+
+def test_resume_after_kills_at_random_points_loses_and_duplicates_no_cell(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    expected = {c.id: c for c in sweep.cells()}
+    assert len(expected) == 12
+    rnd = random.Random(7)
+    for trial in range(6):
+        out = str(tmp_path / f"r{trial}.csv")
+        while True:
+            try:
+                sweeps.run(sweep, out, runner=killing_runner(rnd.randrange(0, 5)),
+                           progress=False)
+                break
+            except Killed:
+                pass
+            data = open(out, "rb").read()
+            if rnd.random() < 0.5 and data.count(b"\n") > 1:
+                # A torn write: the last row lost its tail (the cell must be run again).
+                last = data.rfind(b"\n", 0, len(data) - 1) + 1
+                cut = rnd.randrange(last + 1, len(data) - 1)
+                open(out, "wb").write(data[:cut])
+            else:
+                # A kill in the middle of writing the next row.
+                line = sweeps.format_line(sweep.columns, {"cell": "x" * 16, "sweep": "t"})
+                with open(out, "ab") as f:
+                    f.write(line.encode()[:rnd.randrange(1, len(line) - 1)])
+        rows = rows_of(out)
+        ids = [r["cell"] for r in rows]
+        assert len(ids) == len(set(ids)) == 12
+        assert set(ids) == set(expected)
+        for row in rows:
+            want = fake_metrics(expected[row["cell"]])
+            assert json.loads(row["discounted_returns"]) == want["discounted_returns"]
+        assert open(out, "rb").read().endswith(b"\n")
+
+
+def test_restart_of_a_finished_sweep_runs_nothing(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    out = str(tmp_path / "r.csv")
+    first = sweeps.run(sweep, out, runner=lambda c, ctx: fake_metrics(c), progress=False)
+    again = sweeps.run(sweep, out, runner=killing_runner(0), progress=False)
+    assert (first.ran, again.ran, again.skipped) == (12, 0, 12)
+
+
+def test_partial_last_line_is_dropped_and_cut_from_the_file(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    out = str(tmp_path / "r.csv")
+    with pytest.raises(Killed):
+        sweeps.run(sweep, out, runner=killing_runner(3), progress=False)
+    with open(out, "a") as f:
+        f.write("0123456789abcdef,t,rocksa")
+    results = sweeps.read_results(out)
+    assert results.repaired and len(results.rows) == 3
+    sweeps.read_results(out, repair=True)
+    assert open(out).read().endswith("\n") and len(rows_of(out)) == 3
+
+
+def test_a_damaged_line_before_the_last_is_an_error(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    out = str(tmp_path / "r.csv")
+    with pytest.raises(Killed):
+        sweeps.run(sweep, out, runner=killing_runner(3), progress=False)
+    lines = open(out).read().splitlines(keepends=True)
+    lines[2] = "broken,row\n"
+    open(out, "w").write("".join(lines))
+    with pytest.raises(ValueError, match="line 3 is damaged"):
+        sweeps.run(sweep, out, runner=killing_runner(99), progress=False)
+
+
+def test_a_changed_config_is_refused_with_one_line_naming_the_change(tmp_path):
+    out = str(tmp_path / "r.csv")
+    sweeps.run(sweeps.load(write_config(tmp_path, episodes=3)), out,
+               runner=lambda c, ctx: fake_metrics(c), progress=False)
+    changed = sweeps.load(write_config(tmp_path, episodes=4, name="u.toml"))
+    with pytest.raises(ValueError) as error:
+        sweeps.run(changed, out, runner=lambda c, ctx: fake_metrics(c), progress=False)
+    text = str(error.value)
+    assert "\n" not in text and "episodes: 3 -> 4" in text
+    quick = sweeps.load(write_config(tmp_path, episodes=3), quick=True)
+    with pytest.raises(ValueError, match="another configuration"):
+        sweeps.run(quick, out, runner=lambda c, ctx: fake_metrics(c), progress=False)
+
+
+def test_another_domain_in_the_same_file_is_refused(tmp_path):
+    out = str(tmp_path / "r.csv")
+    sweeps.run(sweeps.load(write_config(tmp_path)), out,
+               runner=lambda c, ctx: fake_metrics(c), progress=False)
+    battery = write_config(tmp_path, name="b.toml", text=(
+        '[domain]\nname = "battery"\n[grid]\nsims = [16]\n'))
+    with pytest.raises(ValueError, match="other columns"):
+        sweeps.run(sweeps.load(battery), out, runner=lambda c, ctx: fake_metrics(c),
+                   progress=False)
+
+
+def test_growing_the_grid_keeps_the_finished_cells(tmp_path):
+    out = str(tmp_path / "r.csv")
+    small = sweeps.load(write_config(tmp_path))
+    sweeps.run(small, out, runner=lambda c, ctx: fake_metrics(c), progress=False)
+    grown = CONFIG.format(episodes=3).replace("[16, 32, 64]", "[16, 32, 64, 128]")
+    report = sweeps.run(sweeps.load(write_config(tmp_path, grown, name="g.toml")), out,
+                        runner=lambda c, ctx: fake_metrics(c), progress=False)
+    assert (report.skipped, report.ran) == (12, 4)
+
+
+def test_cell_ids_are_stable_across_grid_order_and_number_spelling(tmp_path):
+    a = sweeps.load(write_config(tmp_path))
+    reordered = (CONFIG.format(episodes=3)
+                 .replace('knowledge = ["legal", "rules:paper"]',
+                          'knowledge = ["rules:paper", "legal"]')
+                 .replace("[run]", "[planner]\nprior_count = 10\n[run]"))
+    b = sweeps.load(write_config(tmp_path, reordered, name="b.toml"))
+    assert {c.id for c in a.cells()} == {c.id for c in b.cells()}
+    assert a.fingerprint == b.fingerprint
+
+
+def test_only_runs_a_subset_under_the_same_ids(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    out = str(tmp_path / "r.csv")
+    sweeps.run(sweep, out, runner=lambda c, ctx: fake_metrics(c), progress=False,
+               only=sweeps.parse_only(["knowledge=legal", "sims=16,32"]))
+    assert {r["knowledge"] for r in rows_of(out)} == {"legal"} and len(rows_of(out)) == 4
+    report = sweeps.run(sweep, out, runner=lambda c, ctx: fake_metrics(c), progress=False)
+    assert (report.skipped, report.ran) == (4, 8)
+
+
+def test_a_second_sweep_on_the_same_file_is_refused(tmp_path):
+    sweep = sweeps.load(write_config(tmp_path))
+    out = str(tmp_path / "r.csv")
+
+    def nested(cell, context):
+        with pytest.raises(ValueError, match="another sweep is writing"):
+            sweeps.run(sweep, out, runner=killing_runner(0), progress=False)
+        raise Killed
+
+    with pytest.raises(Killed):
+        sweeps.run(sweep, out, runner=nested, progress=False)
+
+
+BAD_CONFIGS = {
+    "unknown key": ('[domain]\nname = "battery"\nlenght = 3\n[grid]\nsims = [4]\n',
+                    "unknown option of domain 'battery' 'lenght'"),
+    "unknown table": ('[domain]\nname = "battery"\n[gird]\nsims = [4]\n', "unknown table"),
+    "bad knowledge": ('[domain]\nname = "battery"\n[grid]\nknowledge = ["clever"]\n',
+                      "unknown knowledge 'clever'"),
+    "missing rule set": ('[domain]\nname = "battery"\n[grid]\nknowledge = ["rules:x"]\n',
+                         "names no rule set"),
+    "empty grid": ('[domain]\nname = "battery"\n[grid]\n', "empty grid"),
+    "empty axis": ('[domain]\nname = "battery"\n[grid]\nsims = []\n', "non-empty list"),
+    "axis and fixed": ('[domain]\nname = "battery"\n[planner]\nsims = 4\n[grid]\n'
+                       'sims = [4]\n', "both a grid axis and a fixed setting"),
+    "bad domain": ('[domain]\nname = "chess"\n[grid]\nsims = [4]\n', "[domain] name"),
+    "bad toml": ('[domain\n', "not valid TOML"),
+    "no quick": ('[domain]\nname = "battery"\n[grid]\nsims = [4]\n', "no [quick] preset"),
+    "bad selection": ('[sweep]\nkind = "learn"\n[domain]\nname = "battery"\n[grid]\n'
+                      'select = ["best"]\n', "unknown selection"),
+    "missing rules file": ('[domain]\nname = "battery"\n[rules]\nx = "nope.lp"\n[grid]\n'
+                           'sims = [4]\n', "rules file not found"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_config_errors_are_one_line(tmp_path, capsys, case):
+    text, message = BAD_CONFIGS[case]
+    path = write_config(tmp_path, text)
+    argv = ["sweep", path, "--out", str(tmp_path / "o.csv"), "--list"]
+    if case == "no quick":
+        argv.append("--quick")
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and path in err
+
+
+def test_incompatible_existing_file_is_one_line_from_the_cli(tmp_path, capsys):
+    out = str(tmp_path / "r.csv")
+    sweeps.run(sweeps.load(write_config(tmp_path, episodes=3)), out,
+               runner=lambda c, ctx: fake_metrics(c), progress=False)
+    path = write_config(tmp_path, episodes=5, name="u.toml")
+    assert cli.main(["sweep", path, "--out", out, "--no-progress"]) == 2
+    errors = [ln for ln in capsys.readouterr().err.splitlines() if "error" in ln]
+    assert len(errors) == 1 and "another configuration (episodes: 3 -> 5)" in errors[0]
+
+
+@pytest.mark.parametrize("config", sorted(glob.glob(os.path.join(REPO, "experiments",
+                                                                 "*.toml"))))
+def test_every_experiment_config_and_its_quick_preset_load(config):
+    full, quick = sweeps.load(config), sweeps.load(config, quick=True)
+    assert full.name == os.path.splitext(os.path.basename(config))[0]
+    assert 0 < len(quick.cells()) <= 8 < len(full.cells())
+    if full.kind == "evaluate":
+        assert {c.settings["episodes"] for c in full.cells()} == {50}  # as in the paper
+
+
+def test_learning_steps_are_named_plainly_when_the_learner_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweeps, "learner_available", lambda: False)
+    sweep = sweeps.load(os.path.join(REPO, "experiments", "robustness.toml"), quick=True)
+    with pytest.raises(ValueError, match="needs `pomcp-jax trace` and `pomcp-jax learn`"):
+        sweeps.run(sweep, str(tmp_path / "r.csv"), progress=False)
+
+
+def test_one_real_cell_end_to_end(tmp_path):
+    """The default runner: a real `evaluate` of a tiny Tiger cell, its row and its returns."""
+    path = write_config(tmp_path, '[domain]\nname = "tiger"\n[run]\nepisodes = 2\n'
+                                  '[planner]\nmax_depth = 5\n[grid]\nsims = [4]\n')
+    out = str(tmp_path / "r.csv")
+    report = sweeps.run(sweeps.load(path), out, progress=False)
+    (row,) = rows_of(out)
+    assert report.ran == 1 and row["n"] == "2" and row["sims"] == "4"
+    returns = json.loads(row["discounted_returns"])
+    assert len(returns) == 2
+    assert float(row["discounted_return_mean"]) == pytest.approx(sum(returns) / 2, abs=1e-4)
+    assert json.loads(row["versions"])["jax"]
