@@ -6,6 +6,7 @@ import glob
 import json
 import os
 import random
+from pathlib import Path
 
 import pytest
 
@@ -90,12 +91,12 @@ def test_resume_after_kills_at_random_points_loses_and_duplicates_no_cell(tmp_pa
                 break
             except Killed:
                 pass
-            data = open(out, "rb").read()
+            data = Path(out).read_bytes()
             if rnd.random() < 0.5 and data.count(b"\n") > 1:
                 # A torn write: the last row lost its tail (the cell must be run again).
                 last = data.rfind(b"\n", 0, len(data) - 1) + 1
                 cut = rnd.randrange(last + 1, len(data) - 1)
-                open(out, "wb").write(data[:cut])
+                Path(out).write_bytes(data[:cut])
             else:
                 # A kill in the middle of writing the next row.
                 line = sweeps.format_line(sweep.columns, {"cell": "x" * 16, "sweep": "t"})
@@ -108,7 +109,7 @@ def test_resume_after_kills_at_random_points_loses_and_duplicates_no_cell(tmp_pa
         for row in rows:
             want = fake_metrics(expected[row["cell"]])
             assert json.loads(row["discounted_returns"]) == want["discounted_returns"]
-        assert open(out, "rb").read().endswith(b"\n")
+        assert Path(out).read_bytes().endswith(b"\n")
 
 
 def test_restart_of_a_finished_sweep_runs_nothing(tmp_path):
@@ -129,7 +130,7 @@ def test_partial_last_line_is_dropped_and_cut_from_the_file(tmp_path):
     results = sweeps.read_results(out)
     assert results.repaired and len(results.rows) == 3
     sweeps.read_results(out, repair=True)
-    assert open(out).read().endswith("\n") and len(rows_of(out)) == 3
+    assert Path(out).read_text().endswith("\n") and len(rows_of(out)) == 3
 
 
 def test_a_damaged_line_before_the_last_is_an_error(tmp_path):
@@ -137,9 +138,9 @@ def test_a_damaged_line_before_the_last_is_an_error(tmp_path):
     out = str(tmp_path / "r.csv")
     with pytest.raises(Killed):
         sweeps.run(sweep, out, runner=killing_runner(3), progress=False)
-    lines = open(out).read().splitlines(keepends=True)
+    lines = Path(out).read_text().splitlines(keepends=True)
     lines[2] = "broken,row\n"
-    open(out, "w").write("".join(lines))
+    Path(out).write_text("".join(lines))
     with pytest.raises(ValueError, match="line 3 is damaged"):
         sweeps.run(sweep, out, runner=killing_runner(99), progress=False)
 
@@ -223,15 +224,15 @@ BAD_CONFIGS = {
                          "names no rule set"),
     "empty grid": ('[domain]\nname = "battery"\n[grid]\n', "empty grid"),
     "empty axis": ('[domain]\nname = "battery"\n[grid]\nsims = []\n', "non-empty list"),
-    "axis and fixed": ('[domain]\nname = "battery"\n[planner]\nsims = 4\n[grid]\n'
-                       'sims = [4]\n', "both a grid axis and a fixed setting"),
+    "axis and fixed": (('[domain]\nname = "battery"\n[planner]\nsims = 4\n[grid]\n'
+                       'sims = [4]\n'), "both a grid axis and a fixed setting"),
     "bad domain": ('[domain]\nname = "chess"\n[grid]\nsims = [4]\n', "[domain] name"),
     "bad toml": ('[domain\n', "not valid TOML"),
     "no quick": ('[domain]\nname = "battery"\n[grid]\nsims = [4]\n', "no [quick] preset"),
-    "bad selection": ('[sweep]\nkind = "learn"\n[domain]\nname = "battery"\n[grid]\n'
-                      'select = ["best"]\n', "unknown selection"),
-    "missing rules file": ('[domain]\nname = "battery"\n[rules]\nx = "nope.lp"\n[grid]\n'
-                           'sims = [4]\n', "rules file not found"),
+    "bad selection": (('[sweep]\nkind = "learn"\n[domain]\nname = "battery"\n[grid]\n'
+                      'select = ["best"]\n'), "unknown selection"),
+    "missing rules file": (('[domain]\nname = "battery"\n[rules]\nx = "nope.lp"\n[grid]\n'
+                           'sims = [4]\n'), "rules file not found"),
 }
 
 
