@@ -181,13 +181,19 @@ class Sweep:
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})
 
-    def trace_recipe(self, settings: dict, traces: dict | None = None) -> dict:
-        """What a trace file depends on: the domain (trace `domain` overrides) and `traces`."""
-        traces = self.traces if traces is None else traces
+    def trace_recipe(self, settings: dict) -> dict:
+        """The trace recipe of a learn cell: the cell's domain, then [traces]."""
         options = {k: settings.get(k) for k in DOMAIN_OPTIONS[self.domain]}
-        options.update(traces.get("domain") or {})
-        return {"domain": self.domain, "options": options,
-                **{k: traces[k] for k in TRACE_KEYS if k != "domain"}}
+        return trace_recipe(self.domain, options, self.traces)
+
+
+def trace_recipe(domain: str, options: dict, traces: dict) -> dict:
+    """What a trace file depends on: the domain (`traces.domain` overrides options, e.g. the
+    training grid size) and the planner settings of [traces]."""
+    options = {k: v for k, v in {**options, **(traces.get("domain") or {})}.items()
+               if v is not None}
+    return {"domain": domain, "options": options,
+            **{k: traces[k] for k in TRACE_KEYS if k != "domain"}}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -690,22 +696,23 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
 # ---- the learning step -----------------------------------------------------------------------
 
 
-def cli(argv: list[str]) -> None:
-    """Runs a `pomcp-jax` command in this process; a failure is a one-line ValueError."""
-    import contextlib as _contextlib
-
+def cli(argv: list[str]) -> str:
+    """Runs a `pomcp-jax` command in this process and returns what it printed; a failure
+    is a one-line ValueError (the command's own error line, or its last output line)."""
     from pomcp_jax import cli as _cli
 
-    err = io.StringIO()
-    with _contextlib.redirect_stderr(err):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             status = _cli.main(argv)
         except SystemExit as exit_:  # argparse
             status = exit_.code if isinstance(exit_.code, int) else 2
     if status not in (0, None):
-        lines = [ln for ln in err.getvalue().splitlines() if ln.strip()]
-        last = lines[-1] if lines else f"exit status {status}"
-        raise ValueError(f"`pomcp-jax {' '.join(argv[:1])}` failed: {last}")
+        lines = [ln for ln in (err.getvalue() + out.getvalue()).splitlines() if ln.strip()]
+        errors = [ln for ln in lines if "error" in ln] or lines
+        last = errors[-1] if errors else f"exit status {status}"
+        raise ValueError(f"`pomcp-jax {argv[0]}` failed: {last}")
+    return out.getvalue()
 
 
 def learner_available() -> bool:
@@ -763,14 +770,13 @@ def learn_argv(domain: str, options: dict, traces: str, learn: dict, out: str) -
 
 def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int) -> str:
     """The rule file learned by `recipe` ({traces, learn}), learned once and reused."""
-    options = {**options, **(recipe["traces"]["domain"] or {})}  # the training domain
+    traces_recipe = trace_recipe(domain, options, recipe["traces"])
+    options = traces_recipe["options"]  # the training domain
     key = {"domain": domain, "options": options, **recipe}
     path = os.path.join(workdir, "rules", digest(key)[:16] + ".lp")
     if os.path.exists(path):
         return path
-    traces = trace_file({"domain": domain, "options": options,
-                         **{k: recipe["traces"][k] for k in TRACE_KEYS if k != "domain"}},
-                        workdir, workers)
+    traces = trace_file(traces_recipe, workdir, workers)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = path[:-3] + f".tmp{os.getpid()}.lp"
     cli(learn_argv(domain, options, traces, recipe["learn"], tmp))

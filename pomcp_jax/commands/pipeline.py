@@ -1,0 +1,170 @@
+"""`pomcp-jax pipeline --domain rocksample`: the paper's method end to end, on a small default.
+
+Stages, each timed and each leaving its artefact in --out (a rerun reuses what is there):
+
+1. traces   `pomcp-jax trace` of the training planner (legal knowledge)  -> traces in work/
+2. learn    `pomcp-jax learn` on the episodes with return >= the mean      -> learned.lp
+3. verify   `pomcp-jax verify`: compiled mask == clingo on random contexts -> verify.txt
+4. evaluate a paired sweep on fresh instances: legal vs learned rules (and the paper's)
+                                                                             -> results.csv
+5. report   the table (n, mean ± std, 95 % CI, paired difference) and the figure
+                                                                             -> report.md, plot.png
+
+The evaluation is an ordinary sweep (`pomcp_jax.sweep`), so it is resumable like any other,
+and the learned rule set is the one the sweep itself would learn from the same recipe.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import time
+
+HELP = "traces -> learn -> verify -> paired evaluation with and without the rules -> report"
+
+# The embedded defaults: small enough for a few minutes on 2 cores, shaped like the paper's
+# study (train on RockSample(12,4) / Battery L=35, evaluate on fresh paired instances).
+DOMAINS = {
+    "rocksample": {"domain": {"name": "rocksample", "size": 12, "rocks": 4,
+                              "half_efficiency": 5},
+                   "paper": "rules/rocksample_paper.lp"},
+    "battery": {"domain": {"name": "battery", "length": 35},
+                "paper": "rules/battery_paper.lp"},
+}
+PRESETS = {  # traces: sims, episodes; evaluation: sims, episodes
+    "default": {"traces": {"sims": 2048, "episodes": 40}, "sims": [1024, 4096],
+                "episodes": 10},
+    "quick": {"traces": {"sims": 512, "episodes": 12}, "sims": [512], "episodes": 4},
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--domain", default="rocksample", choices=sorted(DOMAINS))
+    parser.add_argument("--quick", action="store_true",
+                        help="an even smaller preset (about a minute or two)")
+    parser.add_argument("--out", help="output folder (default pipeline/DOMAIN[_quick])")
+    parser.add_argument("--workers", type=int, help="processes (default: one per core)")
+    parser.add_argument("--no-paper", action="store_true",
+                        help="leave the paper's hand-written rules out of the evaluation")
+
+
+def config(domain: str, quick: bool, paper: bool = True) -> dict:
+    """The sweep config (as parsed TOML) of the evaluation stage."""
+    spec, preset = DOMAINS[domain], PRESETS["quick" if quick else "default"]
+    rules = {"learned": {"traces": {**preset["traces"], "seed": 1000},
+                         "learn": {"select": "above_mean"}}}
+    knowledge = ["legal", "rules:learned"]
+    if paper:
+        rules["paper"] = spec["paper"]
+        knowledge.append("rules:paper")
+    return {"sweep": {"name": f"pipeline_{domain}", "figure": f"pipeline: {domain}, "
+                      "POMCP with and without the learned rules"},
+            "domain": spec["domain"], "run": {"episodes": preset["episodes"]},
+            "rules": rules, "grid": {"seed": [0], "sims": preset["sims"],
+                                     "knowledge": knowledge},
+            "plot": {"x": "sims"}}
+
+
+class Stages:
+    """Runs named stages in order, timing each and printing one line per stage."""
+
+    def __init__(self):
+        self.times: list[tuple[str, float, str]] = []
+
+    def run(self, name: str, fn, *args):
+        print(f"[{name}] ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        result = fn(*args)
+        seconds = time.perf_counter() - t0
+        note = result if isinstance(result, str) else ""
+        self.times.append((name, seconds, note))
+        print(f"[{name}] {seconds:.1f} s {note}", file=sys.stderr, flush=True)
+        return result
+
+
+def main(args: argparse.Namespace) -> int:
+    from pomcp_jax import plot
+    from pomcp_jax import sweep as sweeps
+    from pomcp_jax.evaluate import default_workers
+
+    workers = args.workers or default_workers()
+    out = args.out or os.path.join("pipeline", args.domain + ("_quick" if args.quick else ""))
+    os.makedirs(out, exist_ok=True)
+    sweep = sweeps.from_dict(config(args.domain, args.quick, not args.no_paper),
+                             source=os.path.join(out, "pipeline.toml"))
+    results = os.path.join(out, "results.csv")
+    context = sweeps.Context(sweep=sweep, workers=workers, workdir=sweeps.workdir_of(results))
+    learned = sweep.rules["learned"]
+    options = {k: v for k, v in sweep.fixed.items()
+               if k in sweeps.DOMAIN_OPTIONS[sweep.domain] and v is not None}
+    stages = Stages()
+    t0 = time.perf_counter()
+
+    recipe = sweeps.trace_recipe(sweep.domain, options, learned.recipe["traces"])
+    traces = stages.run("traces", sweeps.trace_file, recipe, context.workdir, workers)
+    rules = stages.run("learn", sweeps.rules_path, learned, context)
+    shutil.copyfile(rules, os.path.join(out, "learned.lp"))
+    verify_argv = ["verify", rules, *sweeps.domain_argv(
+        sweep.domain, {k: v for k, v in options.items() if k != "half_efficiency"}),
+        "--random", "500"]
+    report = stages.run("verify", sweeps.cli, verify_argv)
+    with open(os.path.join(out, "verify.txt"), "w") as f:
+        f.write(report)
+    stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers))
+    rows, _ = plot.load(results)
+    table = plot.table(rows, "sims", "legal")
+    figure = stages.run("plot", plot.draw, results, os.path.join(out, "plot.png"))
+    total = time.perf_counter() - t0
+    text = _report(args.domain, sweep, traces, rules, report, table, figure, stages, total)
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write(text)
+    print(table)
+    print(f"\n{out}/report.md, {figure}; {total:.1f} s in all")
+    return 0
+
+
+def _evaluate(sweeps, sweep, results: str, workers: int) -> str:
+    report = sweeps.run(sweep, results, workers=workers,
+                        log=lambda text: print(text, file=sys.stderr))
+    return f"({report.ran} cells run, {report.skipped} reused)"
+
+
+def _report(domain, sweep, traces, rules, verify, table, figure, stages, total) -> str:
+    with open(rules) as f:
+        learned = f.read().strip()
+    times = "\n".join(f"| {name} | {seconds:.1f} |" for name, seconds, _ in stages.times)
+    recipe = sweep.rules["learned"].recipe
+    return f"""# pipeline: {domain}
+
+Training traces: {recipe['traces']['episodes']} episodes at {recipe['traces']['sims']}
+simulations ({traces}); examples from episodes with return >= the mean. Evaluation: fresh
+instances (seed 0), {sweep.fixed['episodes']} episodes per point, the same instances for every
+knowledge setting (paired).
+
+## Returns
+
+{table}
+
+![figure]({os.path.basename(figure)})
+
+## Learned rules
+
+```
+{learned}
+```
+
+## Verification (compiled mask vs clingo)
+
+```
+{verify.strip()}
+```
+
+## Wall time
+
+| stage | seconds |
+|---|---|
+{times}
+| total | {total:.1f} |
+"""

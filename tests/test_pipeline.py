@@ -1,0 +1,82 @@
+"""The pipeline's stages run in order and leave their artefacts (cheap fakes for the slow ones)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import pytest
+
+from pomcp_jax import cli
+from pomcp_jax import sweep as sweeps
+from pomcp_jax.commands import pipeline
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(autouse=True)
+def _in_repo(monkeypatch):
+    monkeypatch.chdir(REPO)
+
+
+@pytest.mark.parametrize("domain", sorted(pipeline.DOMAINS))
+@pytest.mark.parametrize("quick", [False, True])
+def test_the_embedded_configs_are_valid_paired_sweeps(domain, quick):
+    sweep = sweeps.from_dict(pipeline.config(domain, quick))
+    cells = sweep.cells()
+    assert {c.settings["knowledge"] for c in cells} == {"legal", "rules:learned",
+                                                          "rules:paper"}
+    assert len({(c.settings["seed"], c.settings["first_episode"]) for c in cells}) == 1
+    assert sweep.rules["learned"].recipe["learn"]["select"] == "above_mean"
+
+
+def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_trace(recipe, workdir, workers, progress=False):
+        calls.append("traces")
+        path = os.path.join(workdir, "traces.npz")
+        os.makedirs(workdir, exist_ok=True)
+        open(path, "w").close()
+        return path
+
+    def fake_learn(ruleset, context):
+        calls.append("learn")
+        path = os.path.join(context.workdir, "learned.lp")
+        shutil.copyfile("rules/rocksample_paper.lp", path)
+        return path
+
+    def fake_cell(cell, context):
+        calls.append("evaluate")
+        n = cell.settings["episodes"]
+        bonus = cell.settings["knowledge"] != "legal"
+        returns = [float(i + bonus) for i in range(n)]
+        return {"n": n, "discounted_returns": returns, "undiscounted_returns": returns,
+                "steps": [1] * n}
+
+    real_cli = sweeps.cli
+
+    def spy_cli(argv):
+        calls.append(argv[0])
+        return real_cli(argv[:-1] + ["50"]) if argv[0] == "verify" else real_cli(argv)
+
+    monkeypatch.setattr(sweeps, "trace_file", fake_trace)
+    monkeypatch.setattr(sweeps, "rules_path", fake_learn)
+    monkeypatch.setattr(sweeps, "evaluate_cell", fake_cell)
+    monkeypatch.setattr(sweeps, "cli", spy_cli)
+    out = tmp_path / "p"
+    assert cli.main(["pipeline", "--domain", "rocksample", "--quick", "--out", str(out),
+                     "--workers", "1"]) == 0
+    assert calls[:3] == ["traces", "learn", "verify"] and calls[3:] == ["evaluate"] * 3
+    for name in ("learned.lp", "verify.txt", "results.csv", "plot.png", "report.md"):
+        assert (out / name).stat().st_size > 0, name
+    report = (out / "report.md").read_text()
+    assert "disagreements: 0" in report and "| total |" in report
+    assert "+1.00" in report  # the paired difference of the fake returns
+
+
+def test_a_missing_learner_is_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sweeps, "learner_available", lambda: False)
+    assert cli.main(["pipeline", "--quick", "--out", str(tmp_path / "p")]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "error" in ln]
+    assert len(err) == 1 and "pomcp-jax learn" in err[0]
