@@ -818,22 +818,11 @@ def learn_cell(cell: Cell, context: Context) -> dict:
         metrics = json.load(f)
     from pomcp_jax.evaluate import versions
 
-    return {"examples": _find_metric(metrics, "examples"),
-            "uncovered_pct": _find_metric(metrics, "uncovered_pct"),
-            "distance": _find_metric(metrics, "distance"),
+    uncovered = metrics.get("uncovered_fraction")
+    return {"examples": metrics.get("examples_raw"),
+            "uncovered_pct": None if uncovered is None else 100.0 * uncovered,
+            "distance": metrics.get("distance_normalized"),
             "learn_s": seconds, "metrics": metrics, "versions": versions()}
-
-
-def _find_metric(metrics: dict, name: str) -> Any:
-    """A top-level number of the learner's JSON by (a variant of) its name, else None."""
-    variants = {"examples": ("examples", "num_examples", "examples_used"),
-                "uncovered_pct": ("uncovered_pct", "uncovered_percent", "uncovered"),
-                "distance": ("distance", "normalized_distance", "rule_distance")}[name]
-    for key in variants:
-        value = metrics.get(key)
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return value
-    return None
 
 
 def parse_number(text: str) -> float:
