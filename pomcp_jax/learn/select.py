@@ -1,7 +1,8 @@
 """Choosing the hypothesis: exact optimisation with clingo, a greedy start, weak constraints.
 
-Objective (lexicographic, as ILASP's): first the summed weight of the uncovered examples,
-then the hypothesis length (sum of rule lengths). Before clingo sees the task, examples
+Objective: by default ILASP's, one sum `penalty * (weight of uncovered examples) + length`
+(penalty 1: a rule must pay for its length in examples, so noise does not buy rules);
+with `penalty=None`, lexicographic: first the uncovered weight, then the length. Before clingo sees the task, examples
 with identical coverage over the candidates are merged, and examples no candidate can change
 (a positive example no candidate derives, a counterexample no candidate violates) are left
 out as constants. The encoding:
@@ -10,7 +11,7 @@ out as constants. The encoding:
     viol(E) :- in(R), bad(R,E).
     cov(E)  :- in(R), pos(R,E), not viol(E).
     :~ pex(E,W), not cov(E). [W@2,E]      :~ cex(E,W), viol(E). [W@2,E]
-    :~ in(R), len(R,L). [L@1,R]
+    :~ in(R), len(R,L). [L@1,rule,R]
 
 The greedy hypothesis seeds clingo's domain heuristic; if the time limit stops the search
 the best model found is returned with `optimal=False`.
@@ -42,8 +43,12 @@ class Selection:
 
 
 def objective(chosen, pos: np.ndarray, bad: np.ndarray, positive: np.ndarray,
-              weight: np.ndarray, length: np.ndarray) -> tuple[int, int]:
-    """(uncovered weight, length) of a hypothesis; pos/bad bool[R, E], positive bool[E]."""
+              weight: np.ndarray, length: np.ndarray, penalty: int | None = None
+              ) -> tuple[int, int]:
+    """The cost of a hypothesis; pos/bad bool[R, E], positive bool[E].
+
+    penalty None: (uncovered weight, length), lexicographic; an integer P: ILASP's single
+    sum (P * uncovered weight + length, 0)."""
     chosen = list(chosen)
     if chosen:
         derived = pos[chosen].any(0)
@@ -52,19 +57,21 @@ def objective(chosen, pos: np.ndarray, bad: np.ndarray, positive: np.ndarray,
         derived = np.zeros(pos.shape[1], bool)
         viol = derived
     covered = np.where(positive, derived, True) & ~viol
-    return int(weight[~covered].sum()), int(length[chosen].sum())
+    pen, ln = int(weight[~covered].sum()), int(length[chosen].sum())
+    return (pen, ln) if penalty is None else (penalty * pen + ln, 0)
 
 
-def greedy(pos, bad, positive, weight, length, max_rules: int | None = None) -> list[int]:
+def greedy(pos, bad, positive, weight, length, max_rules: int | None = None,
+           penalty: int | None = None) -> list[int]:
     """Add the rule that lowers the objective most, while one does."""
     chosen: list[int] = []
-    best = objective(chosen, pos, bad, positive, weight, length)
+    best = objective(chosen, pos, bad, positive, weight, length, penalty)
     while max_rules is None or len(chosen) < max_rules:
         trial = None
         for r in range(pos.shape[0]):
             if r in chosen:
                 continue
-            cost = objective(chosen + [r], pos, bad, positive, weight, length)
+            cost = objective(chosen + [r], pos, bad, positive, weight, length, penalty)
             if cost < best and (trial is None or cost < trial[0]):
                 trial = (cost, r)
         if trial is None:
@@ -94,12 +101,13 @@ def _merge_examples(pos, bad, positive, weight):
 
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
            length: np.ndarray, time_limit: float = 10.0, max_rules: int | None = None,
-           strategy: str = "bb") -> Selection:
+           strategy: str = "bb", penalty: int | None = None) -> Selection:
     """The optimal hypothesis over candidates (pos/bad bool[R, E]) by clingo."""
     t0 = time.perf_counter()
     weight = np.asarray(weight, np.int64)
-    start = greedy(pos, bad, positive, weight, length, max_rules)
+    start = greedy(pos, bad, positive, weight, length, max_rules, penalty)
     g_pen = objective(start, pos, bad, positive, weight, length)[0]
+    hi, wp = ("2", "W") if penalty is None else ("1", f"W*{penalty}")
     p, b, kind, w, constant = _merge_examples(pos, bad, positive, weight)
     facts = [f"cand({r}). len({r},{int(length[r])})." for r in range(pos.shape[0])]
     for r, e in zip(*np.nonzero(p)):
@@ -113,11 +121,11 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     { in(R) : cand(R) }.
     viol(E) :- in(R), bad(R,E).
     cov(E) :- in(R), pos(R,E), not viol(E).
-    :~ pex(E,W), not cov(E). [W@2,E]
-    :~ cex(E,W), viol(E). [W@2,E]
-    :~ in(R), len(R,L). [L@1,R]
+    :~ pex(E,W), not cov(E). [WP@HI,ex,E]
+    :~ cex(E,W), viol(E). [WP@HI,ex,E]
+    :~ in(R), len(R,L). [L@1,rule,R]
     #show in/1.
-    """
+    """.replace("WP", wp).replace("HI", hi)
     if max_rules is not None:
         program += f":- #count{{R : in(R)}} > {max_rules}.\n"
     ctl = clingo.Control(["--opt-mode=opt", f"--opt-strategy={strategy}", "--heuristic=Domain",
@@ -131,27 +139,28 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
                    list(model.cost)]
 
     with ctl.solve(on_model=on_model, async_=True) as handle:
-        finished = handle.wait(max(time_limit - (time.perf_counter() - t0), 0.01))
+        finished = handle.wait(time_limit)
         if not finished:
             handle.cancel()
         result = handle.get()
     optimal = bool(finished and result.exhausted)
     chosen = sorted(best[0]) if best else start
+    if (objective(start, pos, bad, positive, weight, length, penalty)
+            < objective(chosen, pos, bad, positive, weight, length, penalty)):
+        chosen, optimal = start, False
     pen, ln = objective(chosen, pos, bad, positive, weight, length)
-    gp, gl = objective(start, pos, bad, positive, weight, length)
-    if (gp, gl) < (pen, ln):
-        chosen, pen, ln, optimal = start, gp, gl, False
     del constant
     return Selection(tuple(int(c) for c in chosen), pen, ln, optimal,
                      time.perf_counter() - t0, g_pen)
 
 
-def brute_force(pos, bad, positive, weight, length, max_rules: int = 2) -> tuple[int, int]:
+def brute_force(pos, bad, positive, weight, length, max_rules: int = 2,
+                penalty: int | None = None) -> tuple[int, int]:
     """The optimum over all hypotheses of at most `max_rules` rules (for tests)."""
-    best = objective([], pos, bad, positive, weight, length)
+    best = objective([], pos, bad, positive, weight, length, penalty)
     for k in range(1, max_rules + 1):
         for combo in itertools.combinations(range(pos.shape[0]), k):
-            best = min(best, objective(combo, pos, bad, positive, weight, length))
+            best = min(best, objective(combo, pos, bad, positive, weight, length, penalty))
     return best
 
 

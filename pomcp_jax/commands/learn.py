@@ -1,0 +1,106 @@
+"""`pomcp-jax learn`: learn ASP rules from a trace file (examples as in the paper, 5.2).
+
+The domain options may be left out when the trace file records them. Progress is printed per
+head task; `--json` writes the report (non-covered examples, stage times, |S_M|, rule
+distance to `--reference`) for the robustness study (`--fraction F --seed K`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+HELP = "learn ASP rules (an .lp file) from POMCP traces with an exact clingo-based learner"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from pomcp_jax.commands._common import add_domain_arguments
+
+    add_domain_arguments(parser, required=False)
+    parser.add_argument("--traces", required=True, help="trace file from `pomcp-jax trace`")
+    parser.add_argument("--bias", help="mode bias file (default rules/<domain>.bias)")
+    parser.add_argument("--max-body", type=int, help="conditions per rule (bias default)")
+    parser.add_argument("--time-limit", type=float, default=10.0,
+                        help="clingo seconds per head (10)")
+    parser.add_argument("--select", default="above-mean",
+                        choices=("above-mean", "below-mean", "all"))
+    parser.add_argument("--quantile", type=float, help="keep episodes >= this return quantile")
+    parser.add_argument("--fraction", type=float, default=1.0, help="share of steps kept")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --fraction")
+    parser.add_argument("--penalty", type=int, default=1,
+                        help="ILASP objective: penalty*uncovered + length (1); 0 = "
+                             "lexicographic (coverage first, then length)")
+    parser.add_argument("--max-candidates", type=int, default=300,
+                        help="candidates per head given to clingo (300)")
+    parser.add_argument("--strategy", default="bb", choices=("bb", "usc"),
+                        help="clingo --opt-strategy")
+    parser.add_argument("--reference", help="rule file to report the rule distance to")
+    parser.add_argument("--out", required=True, help="the .lp file to write")
+    parser.add_argument("--json", help="also write the report as JSON")
+
+
+def main(args: argparse.Namespace) -> int:
+    import domains
+    from pomcp_jax.asp import compile_rules
+    from pomcp_jax.commands._common import write_json
+    from pomcp_jax.learn.distance import distance
+    from pomcp_jax.learn.examples import build_examples
+    from pomcp_jax.learn.learner import learn
+    from pomcp_jax.learn.space import load_bias
+    from pomcp_jax.traces import load_traces
+
+    t0 = time.perf_counter()
+    traces = load_traces(args.traces)
+    if args.domain and args.domain != traces.domain:
+        raise ValueError(f"--domain {args.domain} but {args.traces} holds {traces.domain}")
+    recorded = dict(traces.meta["domain_params"])
+    if "num_rocks" in recorded:
+        recorded["rocks"] = recorded.pop("num_rocks")
+    params = {k: v for k, v in recorded.items()
+              if k in domains.DOMAINS[traces.domain][2] and v is not None}
+    if traces.domain == "rocksample" and params.get("layout"):
+        params = {"layout": params["layout"]}
+    domain = domains.make(traces.domain, **params)
+    sig = domain.signature
+    examples = build_examples(traces, sig, args.select, args.quantile, args.fraction, args.seed)
+    t1 = time.perf_counter()
+    bias_path = args.bias or os.path.join("rules", f"{traces.domain}.bias")
+    bias = load_bias(bias_path, sig, args.max_body)
+    print(f"{args.traces}: {traces.num_episodes} episodes, kept "
+          f"{examples.info['episodes_kept']} ({examples.info['selection']}), "
+          f"{examples.raw_examples} examples, {examples.merged_examples} after merging")
+
+    def progress(h) -> None:
+        state = "optimal" if h.optimal else "best found"
+        print(f"  {h.head:<9} |S_M| {h.space:>7}  distinct {h.distinct:>6}  rules "
+              f"{len(h.rules)}  not covered {h.uncovered}/{h.total}  {state}  "
+              f"{sum(h.seconds.values()):.2f} s", flush=True)
+
+    result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
+                   args.penalty or None, progress, example_seconds=t1 - t0)
+    text = result.program()
+    compile_rules(text, sig)  # the output must be a rule file the planner accepts
+    directory = os.path.dirname(args.out)
+    if directory:
+        os.makedirs(directory, exist_ok=True)
+    with open(args.out, "w") as f:
+        f.write(text)
+    report = result.report()
+    report["bias"] = bias_path
+    report["traces"] = args.traces
+    if args.reference:
+        report["distance"] = distance(text, args.reference)
+        total = sum(d["distance"] for d in report["distance"].values())
+        size = sum(d["reference_size"] for d in report["distance"].values())
+        report["distance_total"] = total
+        report["distance_normalized"] = total / size if size else 0.0
+        print(f"rule distance to {args.reference}: {total} (normalized "
+              f"{report['distance_normalized']:.3f}); per head "
+              + ", ".join(f"{h} {d['distance']}" for h, d in report["distance"].items()))
+    s = result.seconds
+    print(f"non-covered: {100 * result.uncovered_fraction:.1f} %; stages: " + ", ".join(
+        f"{k} {v:.2f} s" for k, v in s.items()) + f"; wrote {args.out}")
+    if args.json:
+        write_json(args.json, report)
+    return 0

@@ -1,0 +1,182 @@
+"""The learning pipeline: examples -> space -> coverage -> selection -> a rule file.
+
+One task per head predicate (the paper's independence assumption: each action's rules are
+learned apart). Candidates with identical coverage collapse to the shortest; when more than
+`max_candidates` remain, the best by single-rule gain are kept (and the result is then
+"optimal over the kept candidates", said in the report).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pomcp_jax.learn import coverage as C
+from pomcp_jax.learn import select as S
+from pomcp_jax.learn.examples import ExampleSet
+from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnedRule:
+    text: str
+    covers: int  # weight of examples it derives correctly and does not violate
+    violates: int  # weight of examples it derives an excluded atom of
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadResult:
+    head: str
+    rules: tuple[LearnedRule, ...]
+    uncovered: int
+    total: int
+    positives_uncovered: int
+    counterexamples_uncovered: int
+    space: int
+    distinct: int
+    considered: int
+    optimal: bool
+    pruned: bool
+    seconds: dict
+    weak: tuple = ()
+    weak_respected: int = 0
+    weak_total: int = 0
+
+
+def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
+               time_limit: float = 10.0, max_candidates: int = 300,
+               strategy: str = "bb", penalty: int | None = 1) -> HeadResult:
+    task = examples.tasks[head]
+    n = dict(signature.entities)[bias.entity] if bias.entity else 1
+    t0 = time.perf_counter()
+    space = build_space(bias, head, with_var)
+    t1 = time.perf_counter()
+    cov = C.coverage(space, task, examples, n)
+    keep = C.collapse(space, cov)
+    t2 = time.perf_counter()
+    positive = task.inc >= 0
+    w = task.weight
+    planes = C.weight_planes(w)
+    pos_w, neg_w = C.pack(positive), C.pack(~positive)
+    gain = (C.popcount_weight(cov.pos[keep] & ~cov.bad[keep], planes)
+            - C.popcount_weight(cov.bad[keep] & neg_w, planes))
+    distinct = len(keep)
+    pruned = len(keep) > max_candidates
+    if pruned:
+        top = np.lexsort((space.length[keep], -gain))[:max_candidates]
+        keep = np.sort(keep[top])
+    sub = C.Coverage(cov.pos[keep], cov.bad[keep], cov.num_examples)
+    pos, bad = sub.unpack("pos"), sub.unpack("bad")
+    sel = S.select(pos, bad, positive, w, space.length[keep], time_limit=time_limit,
+                   strategy=strategy, penalty=penalty)
+    t3 = time.perf_counter()
+    del pos_w
+    chosen = [int(keep[i]) for i in sel.chosen]
+    rules = []
+    for i, r in zip(sel.chosen, chosen):
+        conds = [space.conditions[j] for j in space.body[r] if j >= 0]
+        rules.append(LearnedRule(conditions_text(conds, head, with_var, bias, signature),
+                                 int(w[pos[i] & ~bad[i]].sum()), int(w[bad[i]].sum())))
+    covered_pos = pos[list(sel.chosen)].any(0) if sel.chosen else np.zeros(len(w), bool)
+    viol = bad[list(sel.chosen)].any(0) if sel.chosen else np.zeros(len(w), bool)
+    covered = np.where(positive, covered_pos, True) & ~viol
+    result = HeadResult(
+        head, tuple(rules), int(w[~covered].sum()), int(w.sum()),
+        int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
+        space_size(bias, head), distinct,
+        len(keep), sel.optimal, pruned,
+        {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2})
+    weak = dict(bias.weak).get(head)
+    order = examples.orderings.get(head)
+    if weak and order is not None and rules:
+        t4 = time.perf_counter()
+        cand = np.zeros((len(next(iter(examples.contexts.values()))), n), bool)
+        for r in chosen:
+            d = np.ones_like(cand)
+            for j in space.body[r]:
+                if j >= 0:
+                    d &= C.condition_table(space.conditions[j], examples.contexts, n)
+            cand |= d
+        cs, ok, total = S.select_weak(tuple(weak), tuple(dict(bias.weakcond).get(head, ())),
+                                      order, examples.contexts, cand)
+        result = dataclasses.replace(result, weak=cs, weak_respected=ok, weak_total=total,
+                                     seconds={**result.seconds,
+                                              "weak": time.perf_counter() - t4})
+    return result
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnResult:
+    heads: tuple[HeadResult, ...]
+    examples_raw: int
+    examples_merged: int
+    seconds: dict
+    info: dict
+
+    @property
+    def uncovered_fraction(self) -> float:
+        total = sum(h.total for h in self.heads)
+        return sum(h.uncovered for h in self.heads) / total if total else 0.0
+
+    def program(self, var: str = "R") -> str:
+        """The learned rules as a rule file, each rule with its coverage as a comment."""
+        lines = ["% Rules learned by `pomcp-jax learn` (examples of the paper's section 5.2).",
+                 (f"% Examples: {self.examples_raw} raw, {self.examples_merged} merged; "
+                 f"non-covered: {100 * self.uncovered_fraction:.1f} % of the weight."), ""]
+        for h in self.heads:
+            status = "optimal" if h.optimal else "best found"
+            if h.pruned:
+                status += f" over the {h.considered} best candidates"
+            lines.append(f"% ---- {h.head}: {h.uncovered}/{h.total} examples not covered "
+                         f"({h.positives_uncovered} positive, {h.counterexamples_uncovered} "
+                         f"counter); |S_M| = {h.space}; {status}")
+            as_choice = bool(h.weak)
+            for r in h.rules:
+                lines.append(f"% covers {r.covers}, violates {r.violates}")
+                text = r.text
+                if as_choice:
+                    text = text.replace(f"{h.head}({var}) :-", f"cand_{h.head}({var}) :-", 1)
+                    if text.startswith(f"{h.head}({var})."):
+                        text = f"cand_{h.head}({var}) :- guess({var},_)."
+                lines.append(text)
+            if as_choice:
+                lines.append(f"% weak constraints: {h.weak_respected}/{h.weak_total} ordering "
+                             "examples respected")
+                lines.append(f"1 {{ {h.head}({var}) : cand_{h.head}({var}) }} 1 :- "
+                             f"cand_{h.head}(_).")
+                lines += [c.text(h.head, var) for c in h.weak]
+            lines.append("")
+        return "\n".join(lines)
+
+    def report(self) -> dict:
+        return {"examples_raw": self.examples_raw, "examples_merged": self.examples_merged,
+                "uncovered_fraction": self.uncovered_fraction, "seconds": self.seconds,
+                "info": self.info,
+                "heads": {h.head: {**{k: v for k, v in dataclasses.asdict(h).items()
+                                      if k not in ("rules", "weak")},
+                                   "rules": [dataclasses.asdict(r) for r in h.rules],
+                                   "weak": [c.text(h.head) for c in h.weak]}
+                          for h in self.heads}}
+
+
+def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
+          max_candidates: int = 300, strategy: str = "bb", penalty: int | None = 1,
+          progress=None,
+          example_seconds: float = 0.0) -> LearnResult:
+    """Learns every head of the bias from `examples`; `progress(head_result)` per task."""
+    heads = []
+    for head, with_var in bias.heads:
+        if head not in examples.tasks or not len(examples.tasks[head].weight):
+            continue
+        h = learn_head(examples, bias, signature, head, with_var, time_limit,
+                       max_candidates, strategy, penalty)
+        heads.append(h)
+        if progress:
+            progress(h)
+    seconds = {"examples": example_seconds}
+    for stage in ("space", "coverage", "selection", "weak"):
+        seconds[stage] = sum(h.seconds.get(stage, 0.0) for h in heads)
+    return LearnResult(tuple(heads), examples.raw_examples, examples.merged_examples,
+                       seconds, examples.info)
