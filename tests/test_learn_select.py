@@ -35,7 +35,7 @@ def test_weak_costs_match_clingo_model_cost():
             ctl.add("base", [], prog)
             ctl.ground([("base", [])])
             costs = []
-            ctl.solve(on_model=lambda mdl: costs.append(list(mdl.cost)))
+            ctl.solve(on_model=lambda mdl, c=costs: c.append(list(mdl.cost)))
             ours = weak_costs(cs, contexts, np.array([u]), np.array([g]))[0].tolist()
             # clingo leaves out levels that have no ground weak constraint
             k = len(costs[-1])
