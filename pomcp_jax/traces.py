@@ -70,7 +70,7 @@ class Traces:
     def domain(self) -> str:
         return self.meta["domain"]
 
-    def select_episodes(self, keep: np.ndarray) -> "Traces":
+    def select_episodes(self, keep: np.ndarray) -> Traces:
         """The traces of the episodes where `keep` (bool[E]) holds, renumbered."""
         keep = np.asarray(keep, bool)
         new_index = np.cumsum(keep) - 1
@@ -148,7 +148,7 @@ def concat(a: Traces, b: Traces, source: str = "") -> Traces:
     episodes["run"] = b.episodes["run"] + len(a.meta["runs"])
     steps = dict(b.steps)
     steps["episode"] = b.steps["episode"] + a.num_episodes
-    cat = lambda x, y: {k: np.concatenate([x[k], y[k]]) for k in x}  # noqa: E731
+    cat = lambda x, y: {k: np.concatenate([x[k], y[k]]) for k in x}
     return Traces({**a.meta, "runs": runs}, cat(a.episodes, episodes), cat(a.steps, steps),
                   cat(a.features, b.features), cat(a.states, b.states))
 

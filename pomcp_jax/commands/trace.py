@@ -9,8 +9,13 @@ from __future__ import annotations
 import argparse
 import time
 
-from pomcp_jax.commands._common import (add_domain_arguments, add_planner_arguments,
-                                        add_run_arguments, config_from_args, domain_from_args)
+from pomcp_jax.commands._common import (
+    add_domain_arguments,
+    add_planner_arguments,
+    add_run_arguments,
+    config_from_args,
+    domain_from_args,
+)
 
 HELP = "play POMCP episodes and save root features, actions and rewards as a trace file"
 
