@@ -28,7 +28,7 @@ LOG2_AXES = ("sims", "particles")
 NOT_SERIES = ("cell", "sweep", "seed", "rules", "rules_id", "fingerprint", "fixed", "traces",
               "first_episode")
 LABELS = {"sims": "simulations per step (= particles)", "particles": "particles",
-          "size": "grid size N", "length": "path length L", "fraction": "examples used (%)",
+          "size": "grid size N", "length": "path length L", "fraction": "fraction of the training examples used",
           "discounted_return": "discounted return", "growth": "growth of discounted return (%)",
           "uncovered_pct": "non-covered examples (%)",
           "distance": "rule distance to full-data rules"}
@@ -262,7 +262,8 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
         ax.set_xlabel(spec.get("xlabel") or LABELS.get(x, x))
         ax.set_ylabel(f"{spec.get('ylabel') or ylabel} ({band})")
         ax.grid(True, alpha=0.3)
-        ax.legend(title="knowledge" if kind != "learn" else None, fontsize="small")
+        if kind != "learn" or len(series) > 1:
+            ax.legend(title="knowledge" if kind != "learn" else None, fontsize="small")
     ns = sorted({p.n for ax_series in [series] for s in ax_series for p in s.points})
     n_text = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}..{ns[-1]}"
     fig.suptitle(f"{title or spec.get('title') or meta.get('figure') or meta.get('name', '')}"

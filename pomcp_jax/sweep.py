@@ -168,7 +168,7 @@ class Sweep:
         s["domain"] = self.domain
         s = normalized(s)
         if self.kind == "learn":
-            s["traces"] = digest(self.trace_recipe(s))
+            s["traces"] = digest(self.trace_recipe(s))[:16]
             settings = {k: s.get(k) for k in self.setting_keys}
             return Cell(settings=settings, sweep=self.name, extra={"batch": None})
         knowledge = s["knowledge"]
