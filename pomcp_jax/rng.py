@@ -93,7 +93,9 @@ def randint(key: Key, minval: jax.Array | int, maxval: jax.Array | int,
 def choice(key: Key, mask: jax.Array) -> jax.Array:
     """A uniformly random index among the True entries of `bool[A]`.
 
+    One draw picks the k-th True entry (cheaper inside rollouts than a draw per entry).
     Returns `int32[]`; index 0 when the mask is all False (callers guarantee it is not).
     """
-    score = jnp.where(mask, uniform(key, mask.shape), -1.0)
-    return jnp.argmax(score).astype(jnp.int32)
+    counts = jnp.cumsum(mask.astype(jnp.int32))
+    k = jnp.floor(uniform(key) * counts[-1].astype(jnp.float32)).astype(jnp.int32)
+    return jnp.argmax(counts > k).astype(jnp.int32)
