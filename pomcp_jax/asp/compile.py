@@ -39,6 +39,7 @@ import os
 from typing import Any
 
 import jax.numpy as jnp
+import numpy as np
 
 from pomcp_jax.asp import expr as E
 from pomcp_jax.asp import select
@@ -147,8 +148,27 @@ class CompiledRules:
         """Brave derived/chosen/action atoms as tables `bool[..., dims]` (for explanations)."""
         return self.evaluate(features, xp)[1]
 
-    def evaluate(self, features, xp=jnp):
-        """`(mask bool[..., A], {predicate: bool[..., dims]})` in one pass."""
+    def fired(self, features) -> list[tuple[Loc, str, list[tuple[int, ...]]]]:
+        """For one unbatched context (numpy): every rule that derived something.
+
+        Returns `(location, head predicate, [entity index tuples derived])` per firing rule,
+        in evaluation order (rules after a choice see the brave chosen atoms).
+        """
+        record: list = []
+        self.evaluate({k: np.asarray(v)[None] for k, v in features.items()}, np, record)
+        out = []
+        for step, placed in record:
+            hits = [tuple(int(i) for i in idx) for idx in np.argwhere(np.asarray(placed)[0])]
+            if hits:
+                out.append((step.loc, step.key[0], hits))
+        return out
+
+    def evaluate(self, features, xp=jnp, record: list | None = None):
+        """`(mask bool[..., A], {predicate: bool[..., dims]})` in one pass.
+
+        With `record` (a list), each normal rule's own derivations are appended to it as
+        `(RuleStep, bool[batch, dims])` (for explanations).
+        """
         batch_shape, flat = _flatten(self.signature, features, xp)
         env = E.Env(xp, flat, {}, math.prod(batch_shape))
         sizes = dict(self.tables)
@@ -157,8 +177,10 @@ class CompiledRules:
         unsat = xp.zeros((env.batch,), dtype=bool)
         for step in self.steps:
             if isinstance(step, RuleStep):
-                env.tables[step.key] = xp.logical_or(env.tables[step.key], _run_rule(env, step,
-                                                                                    sizes))
+                placed = _run_rule(env, step, sizes)
+                env.tables[step.key] = xp.logical_or(env.tables[step.key], placed)
+                if record is not None:
+                    record.append((step, placed))
             else:
                 chosen, infeasible = select.run_choice(env, step, sizes)
                 env.tables.update(chosen)
