@@ -78,7 +78,8 @@ class Stages:
         t0 = time.perf_counter()
         result = fn(*args)
         seconds = time.perf_counter() - t0
-        note = result if isinstance(result, str) else ""
+        lines = result.strip().splitlines() if isinstance(result, str) else []
+        note = lines[-1] if lines else ""  # a path, or verify's "disagreements: 0"
         self.times.append((name, seconds, note))
         print(f"[{name}] {seconds:.1f} s {note}", file=sys.stderr, flush=True)
         return result
