@@ -1,0 +1,46 @@
+"""Shared helpers of the benchmarks: jitted root searches and best-of-N timing."""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import jax
+
+import domains
+from pomcp_jax import rng
+from pomcp_jax.config import PlannerConfig
+from pomcp_jax.search import search
+
+
+def root_search_fn(domain, config: PlannerConfig, seed: int = 0):
+    """(jitted `key -> tree` over the domain's first real step, its root particles)."""
+    config = config.validate(domain)
+    key = rng.key(seed)
+    instance = domain.sample_instance(key)
+    state = domain.sample_state(rng.fold_in(key, 1), instance)
+    particles = domain.initial_belief(rng.fold_in(key, 2), instance, config.num_particles)
+    summary = domain.initial_summary(instance)
+    fn = jax.jit(lambda k: search(k, domain, config, instance, particles, state, summary))
+    return fn
+
+
+def compile_and_best(fn, *args, repeats: int = 3) -> tuple[float, float]:
+    """(compile seconds, best run seconds over `repeats`) of a jitted function."""
+    t0 = time.perf_counter()
+    compiled = fn.lower(*args).compile()
+    compile_s = time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - t0)
+    return compile_s, best
+
+
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def paper_12x4():
+    return domains.make("rocksample", layout="paper-12x4")

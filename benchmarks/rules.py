@@ -1,0 +1,75 @@
+"""The cost of the rule prior: plain POMCP vs compiled rules vs clingo at every new node.
+
+Times one root search of RockSample paper-12x4 (legal tree and rollout knowledge, the
+paper's rules as prior) side by side in one process, alternating the variants so that
+machine noise hits them alike, and reports best-of-N times and the ratios to plain POMCP.
+Run: `python benchmarks/rules.py [--sims 12 15] [--clingo-sims 10 12] [--repeats 5]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import jax
+
+from _timing import paper_12x4, root_search_fn
+from pomcp_jax import rng
+from pomcp_jax.asp import ClingoEngine, random_contexts
+from pomcp_jax.config import PlannerConfig, RulePrior
+
+RULES = str(Path(__file__).resolve().parent.parent / "rules" / "rocksample_paper.lp")
+
+
+def variant(domain, sims: int, name: str) -> PlannerConfig:
+    """"plain" (legal knowledge) or the paper's rules through the `name` engine."""
+    if name == "plain":
+        return PlannerConfig(num_simulations=sims)
+    prior = RulePrior.from_file(RULES, domain.signature, domain.num_actions, name)
+    return PlannerConfig(num_simulations=sims, tree_knowledge="rules", rules=prior)
+
+
+def clingo_us_per_call(domain, calls: int = 2000) -> float:
+    engine = ClingoEngine(RULES, domain.signature, domain.num_actions)
+    contexts = random_contexts(domain.signature, calls, seed=0)
+    one = [{k: v[i] for k, v in contexts.items()} for i in range(calls)]
+    t0 = time.perf_counter()
+    for features in one:
+        engine(features)
+    return (time.perf_counter() - t0) / calls * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sims", type=int, nargs="+", default=[12, 15])
+    parser.add_argument("--clingo-sims", type=int, nargs="+", default=[10, 12])
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    domain = paper_12x4()
+    print(f"clingo engine, direct calls on random contexts: "
+          f"{clingo_us_per_call(domain):.0f} us per call")
+    print(f"{'sims':>6} {'variant':>9} {'compile s':>9} {'best s':>8} {'sims/s':>10} "
+          f"{'vs plain':>8}")
+    for log2 in sorted(set(args.sims) | set(args.clingo_sims)):
+        sims = 2 ** log2
+        names = (["plain"] + (["compiled"] if log2 in args.sims else [])
+                 + (["clingo"] if log2 in args.clingo_sims else []))
+        fns = {}
+        for name in names:
+            fn = root_search_fn(domain, variant(domain, sims, name))
+            t0 = time.perf_counter()
+            fns[name] = (fn.lower(rng.key(1)).compile(), time.perf_counter() - t0)
+        best = {name: float("inf") for name in fns}
+        for _ in range(args.repeats if sims < 2**14 else max(2, args.repeats // 2)):
+            for name, (compiled, _) in fns.items():
+                t0 = time.perf_counter()
+                jax.block_until_ready(compiled(rng.key(1)))
+                best[name] = min(best[name], time.perf_counter() - t0)
+        for name, (_, compile_s) in fns.items():
+            print(f"{sims:>6} {name:>9} {compile_s:>9.2f} {best[name]:>8.3f} "
+                  f"{sims / best[name]:>10,.0f} {best[name] / best['plain']:>7.2f}x")
+
+
+if __name__ == "__main__":
+    main()

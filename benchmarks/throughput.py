@@ -1,0 +1,93 @@
+"""Planner throughput on RockSample paper-12x4 with legal knowledge (a figure, not a test).
+
+Prints, per simulation count: compile seconds, simulations/s of one search (one real step of
+one episode), of 64 searches mapped one at a time (lanes=1, the CPU default) and vmapped
+together (lanes=64), the tree's bytes, and the particle-update time at the same number of
+particles. Run: `python benchmarks/throughput.py [--sims 10 12 15] [--repeats 3]`.
+Use `pomcp-jax run --workers 2` for the multi-process figure (a whole-run measurement).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from _timing import compile_and_best, paper_12x4, peak_rss_mib, root_search_fn
+from pomcp_jax import belief, rng
+from pomcp_jax.config import PlannerConfig
+from pomcp_jax.search import search
+
+
+def batched_search_fn(domain, config, lanes: int, batch: int = 64):
+    """64 root searches of 64 instances, `lanes` vmapped at a time."""
+    config = config.validate(domain)
+    from pomcp_jax.episode import sample_instances
+
+    key = rng.key(0)
+    instances = sample_instances(domain, key, jnp.arange(batch))
+
+    def one(args):
+        k, instance = args
+        state = domain.sample_state(rng.fold_in(k, 1), instance)
+        particles = domain.initial_belief(rng.fold_in(k, 2), instance, config.num_particles)
+        return search(k, domain, config, instance, particles, state,
+                      domain.initial_summary(instance)).num_nodes
+
+    keys = jax.vmap(rng.fold_in, in_axes=(None, 0))(key, jnp.arange(batch))
+    return jax.jit(lambda: jax.lax.map(one, (keys, instances), batch_size=lanes))
+
+
+def particle_update_fn(domain, num: int):
+    key = rng.key(0)
+    instance = domain.sample_instance(key)
+    state = domain.sample_state(key, instance)
+    particles = domain.initial_belief(key, instance, num)
+    summary = domain.initial_summary(instance)
+    action, obs = jnp.int32(5), jnp.int32(1)  # check rock 0, read "good"
+    return jax.jit(functools.partial(belief.update, domain=domain, instance=instance,
+                                     particles=particles, action=action, obs=obs,
+                                     summary=summary, real_state=state))
+
+
+def tree_bytes(domain, sims: int) -> int:
+    a, o = domain.num_actions, domain.num_observations
+    return (sims + 1) * (a * 4 * 2 + a * o * 4 + a + 4)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sims", type=int, nargs="+", default=[10, 12, 15],
+                        help="log2 of the simulation counts (10 12 15)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--batch-up-to", type=int, default=12,
+                        help="largest log2 sims for the 64-search batches (12; 15 takes long)")
+    args = parser.parse_args()
+    domain = paper_12x4()
+    print(f"backend {jax.default_backend()}, devices {len(jax.devices())}, "
+          f"domain paper-12x4, legal knowledge, best of {args.repeats}")
+    print(f"{'sims':>6} {'compile s':>9} {'1 search sims/s':>16} {'64 lanes=1':>11} "
+          f"{'64 lanes=64':>12} {'tree MiB':>9} {'update ms':>10} {'peak RSS MiB':>12}")
+    for log2 in args.sims:
+        sims = 2 ** log2
+        config = PlannerConfig(num_simulations=sims)
+        compile_s, one = compile_and_best(root_search_fn(domain, config), rng.key(1),
+                                          repeats=args.repeats)
+        rates = []
+        for lanes in (1, 64):
+            if log2 > args.batch_up_to:
+                rates.append(float("nan"))
+                continue
+            _, t = compile_and_best(batched_search_fn(domain, config, lanes), repeats=1)
+            rates.append(64 * sims / t)
+        _, update = compile_and_best(particle_update_fn(domain, sims), rng.key(2),
+                                     repeats=max(args.repeats, 5))
+        print(f"{sims:>6} {compile_s:>9.2f} {sims / one:>16,.0f} {rates[0]:>11,.0f} "
+              f"{rates[1]:>12,.0f} {tree_bytes(domain, sims) / 2**20:>9.2f} "
+              f"{update * 1e3:>10.2f} {peak_rss_mib():>12.0f}")
+
+
+if __name__ == "__main__":
+    main()
