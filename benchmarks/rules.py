@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 
 import jax
-
 from _timing import paper_12x4, root_search_fn
+
 from pomcp_jax import rng
 from pomcp_jax.asp import ClingoEngine, random_contexts
 from pomcp_jax.config import PlannerConfig, RulePrior

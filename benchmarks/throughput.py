@@ -14,8 +14,8 @@ import functools
 
 import jax
 import jax.numpy as jnp
-
 from _timing import compile_and_best, paper_12x4, peak_rss_mib, root_search_fn
+
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.search import search

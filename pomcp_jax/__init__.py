@@ -14,12 +14,12 @@ The public API, for scripts and notebooks:
 
 __version__ = "0.1.0"
 
-from pomcp_jax.asp import compile_rules, verify_rules  # noqa: E402
-from pomcp_jax.config import PlannerConfig, RulePrior  # noqa: E402
-from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances  # noqa: E402
-from pomcp_jax.evaluate import Evaluation, evaluate  # noqa: E402
-from pomcp_jax.search import search  # noqa: E402
-from pomcp_jax.tree import Tree  # noqa: E402
+from pomcp_jax.asp import compile_rules, verify_rules
+from pomcp_jax.config import PlannerConfig, RulePrior
+from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances
+from pomcp_jax.evaluate import Evaluation, evaluate
+from pomcp_jax.search import search
+from pomcp_jax.tree import Tree
 
 __all__ = [
     "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree", "compile_rules",

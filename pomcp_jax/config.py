@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Callable
+from collections.abc import Callable
 
 import jax
 
@@ -33,7 +33,7 @@ class RulePrior:
     @classmethod
     @functools.lru_cache(maxsize=64)
     def from_file(cls, path: str, signature, num_actions: int,
-                  engine: str = "compiled") -> "RulePrior":
+                  engine: str = "compiled") -> RulePrior:
         """The rules of `path`, compiled to arrays or (engine="clingo") solved by clingo.
 
         Memoized per process, so that configs unpickled in a worker compare equal (and hit
@@ -92,7 +92,7 @@ class PlannerConfig:
     max_depth: int | None = None
     record_features: bool = False
 
-    def validate(self, domain: Domain) -> "PlannerConfig":
+    def validate(self, domain: Domain) -> PlannerConfig:
         """Returns the config with defaults resolved for `domain`; raises ValueError."""
         if self.num_simulations < 1:
             raise ValueError(f"simulations must be >= 1, got {self.num_simulations}")

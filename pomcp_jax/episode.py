@@ -82,15 +82,15 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         features = {k: jnp.zeros((horizon,) + v.shape, v.dtype) for k, v in root.items()}
         states = jax.tree_util.tree_map(lambda x: jnp.zeros((horizon,) + x.shape, x.dtype),
                                         state)
-    init = dict(
-        t=jnp.zeros((), jnp.int32), state=state, particles=particles, summary=summary,
-        done=jnp.zeros((), bool), discounted=jnp.zeros((), jnp.float32),
-        undiscounted=jnp.zeros((), jnp.float32), weight=jnp.ones((), jnp.float32),
-        depletions=jnp.zeros((), jnp.int32),
-        actions=jnp.full((horizon,), -1, jnp.int32),
-        observations=jnp.full((horizon,), -1, jnp.int32),
-        rewards=jnp.zeros((horizon,), jnp.float32), features=features, states=states,
-    )
+    init = {
+        "t": jnp.zeros((), jnp.int32), "state": state, "particles": particles, "summary": summary,
+        "done": jnp.zeros((), bool), "discounted": jnp.zeros((), jnp.float32),
+        "undiscounted": jnp.zeros((), jnp.float32), "weight": jnp.ones((), jnp.float32),
+        "depletions": jnp.zeros((), jnp.int32),
+        "actions": jnp.full((horizon,), -1, jnp.int32),
+        "observations": jnp.full((horizon,), -1, jnp.int32),
+        "rewards": jnp.zeros((horizon,), jnp.float32), "features": features, "states": states,
+    }
 
     def running(c):
         return ~c["done"] & (c["t"] < horizon)
@@ -112,16 +112,16 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
             root = domain.features(root_summary, state, instance)
             recorded = {k: recorded[k].at[t].set(root[k]) for k in recorded}
             states = jax.tree_util.tree_map(lambda buf, x: buf.at[t].set(x), states, state)
-        return dict(
-            t=t + 1, state=next_state, particles=particles, summary=next_summary, done=done,
-            discounted=c["discounted"] + c["weight"] * reward,
-            undiscounted=c["undiscounted"] + reward,
-            weight=c["weight"] * domain.discount,
-            depletions=c["depletions"] + depleted.astype(jnp.int32),
-            actions=c["actions"].at[t].set(action),
-            observations=c["observations"].at[t].set(obs),
-            rewards=c["rewards"].at[t].set(reward), features=recorded, states=states,
-        )
+        return {
+            "t": t + 1, "state": next_state, "particles": particles, "summary": next_summary, "done": done,
+            "discounted": c["discounted"] + c["weight"] * reward,
+            "undiscounted": c["undiscounted"] + reward,
+            "weight": c["weight"] * domain.discount,
+            "depletions": c["depletions"] + depleted.astype(jnp.int32),
+            "actions": c["actions"].at[t].set(action),
+            "observations": c["observations"].at[t].set(obs),
+            "rewards": c["rewards"].at[t].set(reward), "features": recorded, "states": states,
+        }
 
     c = jax.lax.while_loop(running, act, init)
     return EpisodeResult(

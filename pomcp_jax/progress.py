@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Self
 
 
 class Progress:
@@ -14,7 +15,7 @@ class Progress:
         self.stream = stream or sys.stderr
         self.done, self.start, self._last_decile = 0, time.perf_counter(), -1
 
-    def __enter__(self) -> "Progress":
+    def __enter__(self) -> Self:
         self._draw()
         return self
 

@@ -11,7 +11,7 @@ All functions are pure and traceable; `shape` arguments are static.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp

@@ -16,8 +16,17 @@ from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import run_episode, run_episodes, sample_instances
 from pomcp_jax.search import search
-from pomcp_jax.tree import (UNVISITED, add_root, backup, best_action, discounted_returns,
-                            empty_tree, expand, q_values, ucb_action)
+from pomcp_jax.tree import (
+    UNVISITED,
+    add_root,
+    backup,
+    best_action,
+    discounted_returns,
+    empty_tree,
+    expand,
+    q_values,
+    ucb_action,
+)
 
 TIGER = domains.make("tiger")
 ROCKS = domains.make("rocksample", layout="paper-12x4")
@@ -153,7 +162,7 @@ def test_ucb_score_follows_the_formula():
                         return_sum=tree.return_sum.at[0].set(jnp.array([4.0, 0.0])),
                         node_visits=tree.node_visits.at[0].set(5))
     c_equal = 1.0 / (np.sqrt(np.log(6.0)) * (1.0 - 0.5))  # the c where both scores tie
-    pick = lambda c: int(ucb_action(rng.key(0), tree, 0, jnp.ones(2, bool), c))  # noqa: E731
+    pick = lambda c: int(ucb_action(rng.key(0), tree, 0, jnp.ones(2, bool), c))
     assert pick(0.9 * c_equal) == 0
     assert pick(1.1 * c_equal) == 1
 
@@ -238,7 +247,7 @@ def test_rule_prior_sits_exactly_where_the_mask_says():
                 expect = [r != rock or suggested for r in range(4)]
                 assert prior[child, 5:].tolist() == expect
     assert seen >= 6
-    visits, sums = np.asarray(tree.visits), np.asarray(tree.return_sum)
+    visits = np.asarray(tree.visits)
     # A prior adds exactly prior_count visits: the rest of an edge's visits are whole
     # simulations, so at most the root's 300.
     real = visits - 7.0 * prior
@@ -268,12 +277,12 @@ def test_preferred_knowledge_uses_the_classic_prior_value_of_one():
 
 
 @pytest.mark.parametrize("bad, message", [
-    (dict(num_simulations=0), "simulations must be >= 1"),
-    (dict(num_particles=0), "particles must be >= 1"),
-    (dict(tree_knowledge="smart"), "unknown tree knowledge"),
-    (dict(rollout_knowledge="rules"), "unknown rollout knowledge"),
-    (dict(tree_knowledge="rules"), "needs a rules function"),
-    (dict(prior_count=-1.0), "prior count"),
+    ({"num_simulations": 0}, "simulations must be >= 1"),
+    ({"num_particles": 0}, "particles must be >= 1"),
+    ({"tree_knowledge": "smart"}, "unknown tree knowledge"),
+    ({"rollout_knowledge": "rules"}, "unknown rollout knowledge"),
+    ({"tree_knowledge": "rules"}, "needs a rules function"),
+    ({"prior_count": -1.0}, "prior count"),
 ])
 def test_impossible_configs_are_one_line_errors(bad, message):
     with pytest.raises(ValueError, match=message):

@@ -24,9 +24,9 @@ def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True)
 def domain_from_args(args: argparse.Namespace):
     import domains
 
-    options = {"rocksample": dict(layout=args.layout, size=args.size, rocks=args.rocks,
-                                  half_efficiency=args.half_efficiency),
-               "battery": dict(length=args.length), "tiger": {}}[args.domain]
+    options = {"rocksample": {"layout": args.layout, "size": args.size, "rocks": args.rocks,
+                                  "half_efficiency": args.half_efficiency},
+               "battery": {"length": args.length}, "tiger": {}}[args.domain]
     given = {k for k, v in vars(args).items() if v is not None}
     foreign = {"layout", "size", "rocks", "half_efficiency", "length"} & given - set(options)
     if foreign:

@@ -8,8 +8,12 @@ import math
 
 import numpy as np
 
-from pomcp_jax.commands._common import (add_domain_arguments, add_run_arguments, rule_prior,
-                                        write_json)
+from pomcp_jax.commands._common import (
+    add_domain_arguments,
+    add_run_arguments,
+    rule_prior,
+    write_json,
+)
 
 HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior "
         "(defaults: paper-12x4, the paper's rules, 1024 simulations, 10 episodes)")
@@ -54,8 +58,9 @@ def main(args: argparse.Namespace) -> int:
 
 def format_comparison(runs: dict) -> str:
     """A table of returns and timings per run, plus the paired difference of the last two."""
-    lines = [f"{'knowledge':<10} {'discounted return':>26} {'steps':>6} {'compile s':>10} "
-             f"{'run s':>8} {'sims/s':>10}"]
+    header = (f"{'knowledge':<10} {'discounted return':>26} {'steps':>6} {'compile s':>10} "
+              f"{'run s':>8} {'sims/s':>10}")
+    lines = [header]
     for name, run in runs.items():
         s = run.summary()
         lines.append(f"{name:<10} {s['discounted_return_mean']:>9.2f} ± "

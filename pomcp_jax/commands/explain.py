@@ -6,8 +6,13 @@ import argparse
 
 import numpy as np
 
-from pomcp_jax.commands._common import (add_domain_arguments, add_planner_arguments,
-                                        add_run_arguments, config_from_args, domain_from_args)
+from pomcp_jax.commands._common import (
+    add_domain_arguments,
+    add_planner_arguments,
+    add_run_arguments,
+    config_from_args,
+    domain_from_args,
+)
 
 HELP = ("play episodes with a rule prior and print, per real step, the root features as ASP "
         "facts, the suggested actions, the rules that fired and the action taken")

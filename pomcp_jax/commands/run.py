@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from pomcp_jax.commands._common import (add_domain_arguments, add_planner_arguments,
-                                        add_run_arguments, config_from_args, domain_from_args,
-                                        write_json)
+from pomcp_jax.commands._common import (
+    add_domain_arguments,
+    add_planner_arguments,
+    add_run_arguments,
+    config_from_args,
+    domain_from_args,
+    write_json,
+)
 
 HELP = "play batched POMCP episodes and print returns, timings and depletions"
 
@@ -22,24 +27,25 @@ def format_summary(s: dict) -> str:
     """The summary table printed by `run` (and reused by other commands)."""
     rows = [
         ("domain", f"{s['domain']} {s['domain_params']}"),
-        ("knowledge", f"tree {s['config']['tree_knowledge']}, rollout "
-                      f"{s['config']['rollout_knowledge']}"
-                      + (f", rules {s['config']['rules']}" if s["config"]["rules"] else "")),
+        ("knowledge", (f"tree {s['config']['tree_knowledge']}, rollout "
+                       f"{s['config']['rollout_knowledge']}"
+                       + (f", rules {s['config']['rules']}" if s["config"]["rules"] else ""))),
         ("episodes / sims / particles", f"{s['episodes']} / {s['sims']} / {s['particles']}"),
-        ("discounted return", f"{s['discounted_return_mean']:.3f} ± "
-                              f"{s['discounted_return_std']:.3f} (std), "
-                              f"± {s['discounted_return_stderr']:.3f} (stderr)"),
-        ("undiscounted return", f"{s['undiscounted_return_mean']:.3f} ± "
-                                f"{s['undiscounted_return_std']:.3f} (std), "
-                                f"± {s['undiscounted_return_stderr']:.3f} (stderr)"),
+        ("discounted return", _mean_std(s, "discounted_return")),
+        ("undiscounted return", _mean_std(s, "undiscounted_return")),
         ("steps per episode", f"{s['steps_mean']:.1f}"),
         ("compile / run seconds", f"{s['compile_s']:.2f} / {s['run_s']:.2f}"),
-        ("simulations per second", f"{s['sims_per_s']:,.0f} ({s['workers']} worker(s), "
-                                   f"{s['devices']} device(s) each)"),
+        ("simulations per second", (f"{s['sims_per_s']:,.0f} ({s['workers']} worker(s), "
+                                    f"{s['devices']} device(s) each)")),
         ("particle depletions", f"{s['depletions']}"),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def _mean_std(s: dict, name: str) -> str:
+    return (f"{s[name + '_mean']:.3f} ± {s[name + '_std']:.3f} (std), "
+            f"± {s[name + '_stderr']:.3f} (stderr)")
 
 
 def main(args: argparse.Namespace) -> int:
