@@ -8,6 +8,7 @@ can move. Episode i is the same whatever the chunking (see `episode.episode_key`
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import functools
 import math
@@ -122,14 +123,12 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
                 parts[start] = task(start)
                 bar.update(min(batch, episodes - start))
         else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(min(workers, len(starts)), mp_context=context,
-                                     initializer=_single_threaded_worker) as pool:
-                futures = {pool.submit(task, start): start for start in starts}
-                for future in as_completed(futures):
-                    start = futures[future]
-                    parts[start] = future.result()
-                    bar.update(min(batch, episodes - start))
+            pool = worker_pool(workers)
+            futures = {pool.submit(task, start): start for start in starts}
+            for future in as_completed(futures):
+                start = futures[future]
+                parts[start] = future.result()
+                bar.update(min(batch, episodes - start))
     ordered = [parts[s] for s in starts]
     results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
     compile_s = max(p[1] for p in ordered)
@@ -159,6 +158,20 @@ def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int, epi
     t1 = time.time()
     take = min(batch, episodes - start)
     return jax.tree_util.tree_map(lambda x: x[:take], out), compile_s, t0, t1
+
+
+@functools.lru_cache(maxsize=1)
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool kept for the life of the program.
+
+    Starting a worker (a fresh interpreter importing JAX) costs seconds, and each worker keeps
+    its compiled executables, so a sweep or a comparison pays both once per worker rather
+    than once per call. Spawned, not forked: JAX's threads do not survive a fork.
+    """
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_single_threaded_worker)
+    atexit.register(pool.shutdown, cancel_futures=True)
+    return pool
 
 
 def _single_threaded_worker() -> None:
