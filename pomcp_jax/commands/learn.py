@@ -35,6 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="candidates per head given to clingo (300)")
     parser.add_argument("--strategy", default="bb", choices=("bb", "usc"),
                         help="clingo --opt-strategy")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="head tasks learned side by side, in threads (2)")
     parser.add_argument("--reference", help="rule file to report the rule distance to")
     parser.add_argument("--out", required=True, help="the .lp file to write")
     parser.add_argument("--json", help="also write the report as JSON")
@@ -78,7 +80,8 @@ def main(args: argparse.Namespace) -> int:
               f"{sum(h.seconds.values()):.2f} s", flush=True)
 
     result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
-                   args.penalty or None, progress, example_seconds=t1 - t0)
+                   args.penalty or None, progress, example_seconds=t1 - t0,
+                   workers=args.workers)
     text = result.program()
     compile_rules(text, sig)  # the output must be a rule file the planner accepts
     directory = os.path.dirname(args.out)

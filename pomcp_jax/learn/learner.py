@@ -8,6 +8,7 @@ learned apart). Candidates with identical coverage collapse to the shortest; whe
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import time
 
@@ -59,9 +60,11 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
     positive = task.inc >= 0
     w = task.weight
     planes = C.weight_planes(w)
-    pos_w, neg_w = C.pack(positive), C.pack(~positive)
-    gain = (C.popcount_weight(cov.pos[keep] & ~cov.bad[keep], planes)
-            - C.popcount_weight(cov.bad[keep] & neg_w, planes))
+    undisputed = C.popcount_weight(cov.pos[keep] & ~cov.bad[keep], planes)
+    if penalty is not None:  # exact: a rule that cannot pay for its length is never needed
+        pays = penalty * undisputed >= space.length[keep]
+        keep, undisputed = keep[pays], undisputed[pays]
+    gain = undisputed - C.popcount_weight(cov.bad[keep] & C.pack(~positive), planes)
     distinct = len(keep)
     pruned = len(keep) > max_candidates
     if pruned:
@@ -72,7 +75,6 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
     sel = S.select(pos, bad, positive, w, space.length[keep], time_limit=time_limit,
                    strategy=strategy, penalty=penalty)
     t3 = time.perf_counter()
-    del pos_w
     chosen = [int(keep[i]) for i in sel.chosen]
     rules = []
     for i, r in zip(sel.chosen, chosen):
@@ -163,20 +165,59 @@ class LearnResult:
 
 def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
           max_candidates: int = 300, strategy: str = "bb", penalty: int | None = 1,
-          progress=None,
-          example_seconds: float = 0.0) -> LearnResult:
-    """Learns every head of the bias from `examples`; `progress(head_result)` per task."""
-    heads = []
-    for head, with_var in bias.heads:
-        if head not in examples.tasks or not len(examples.tasks[head].weight):
-            continue
-        h = learn_head(examples, bias, signature, head, with_var, time_limit,
-                       max_candidates, strategy, penalty)
-        heads.append(h)
-        if progress:
-            progress(h)
+          progress=None, example_seconds: float = 0.0, workers: int = 2) -> LearnResult:
+    """Learns every head of the bias from `examples`; `progress(head_result)` per task.
+
+    Head tasks are independent (the paper's assumption), so `workers` threads run them side
+    by side: numpy's bit operations and clingo's search release the GIL, so two threads use
+    two cores without pickling the examples to other processes. Results keep bias order."""
+    jobs = [(head, with_var) for head, with_var in bias.heads
+            if head in examples.tasks and len(examples.tasks[head].weight)]
+
+    def one(job):
+        return learn_head(examples, bias, signature, job[0], job[1], time_limit,
+                          max_candidates, strategy, penalty)
+
+    t0 = time.perf_counter()
+    if workers > 1 and len(jobs) > 1:
+        with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+            futures = [pool.submit(one, job) for job in jobs]
+            heads = []
+            for f in futures:
+                heads.append(f.result())
+                if progress:
+                    progress(heads[-1])
+    else:
+        heads = []
+        for job in jobs:
+            heads.append(one(job))
+            if progress:
+                progress(heads[-1])
     seconds = {"examples": example_seconds}
     for stage in ("space", "coverage", "selection", "weak"):
         seconds[stage] = sum(h.seconds.get(stage, 0.0) for h in heads)
+    seconds["heads_wall"] = time.perf_counter() - t0  # < the stage sum with workers > 1
     return LearnResult(tuple(heads), examples.raw_examples, examples.merged_examples,
                        seconds, examples.info)
+
+
+def learn_rules(traces, signature, bias, select: str = "above-mean",
+                quantile: float | None = None, fraction: float = 1.0, seed: int = 0,
+                **options) -> LearnResult:
+    """The learner's entry point: a trace file (path or `Traces`) and a bias (path or
+    `Bias`) -> learned rules (`LearnResult.program()` is the rule file text).
+
+    `select`/`quantile`/`fraction`/`seed` choose the examples as `build_examples`; the other
+    options go to `learn` (time_limit, max_candidates, strategy, penalty, workers)."""
+    from pomcp_jax.learn.examples import build_examples
+    from pomcp_jax.learn.space import load_bias
+    from pomcp_jax.traces import Traces, load_traces
+
+    t0 = time.perf_counter()
+    if not isinstance(traces, Traces):
+        traces = load_traces(traces)
+    if not isinstance(bias, Bias):
+        bias = load_bias(bias, signature)
+    examples = build_examples(traces, signature, select, quantile, fraction, seed)
+    return learn(examples, bias, signature, example_seconds=time.perf_counter() - t0,
+                 **options)

@@ -13,8 +13,17 @@ out as constants. The encoding:
     :~ pex(E,W), not cov(E). [W@2,E]      :~ cex(E,W), viol(E). [W@2,E]
     :~ in(R), len(R,L). [L@1,rule,R]
 
-The greedy hypothesis seeds clingo's domain heuristic; if the time limit stops the search
-the best model found is returned with `optimal=False`.
+Exact reductions before clingo (none changes the optimum): a candidate *dominated* by
+another (derives a superset of its inc atoms, violates a subset, is no longer) is dropped; so
+is a candidate that, under the sum objective, cannot pay for its own length even if it were
+the only rule deriving its examples. In the encoding, the same argument is a cut that prunes
+non-minimal hypotheses: a chosen rule must be the only chosen rule deriving positive examples
+worth at least its length (else dropping it is no worse), which is what lets clingo prove
+optimality in a fraction of a second where plain branch-and-bound times out.
+
+A greedy hypothesis improved by local search (add / drop / swap one rule) seeds clingo's
+domain heuristic and bounds its first model (`--opt-mode=opt,BOUND`); if the time limit
+stops the search, the best hypothesis found is returned with `optimal=False`.
 """
 
 from __future__ import annotations
@@ -61,24 +70,54 @@ def objective(chosen, pos: np.ndarray, bad: np.ndarray, positive: np.ndarray,
     return (pen, ln) if penalty is None else (penalty * pen + ln, 0)
 
 
+def _costs(derived, viol, pos, bad, positive, weight, length, base_len, penalty):
+    """The objective of H + r for every candidate r at once (H given by its derived/viol
+    rows bool[E] and its length): int64[R, 2] rows (primary, secondary)."""
+    d = derived[None, :] | pos
+    v = viol[None, :] | bad
+    covered = np.where(positive[None, :], d, True) & ~v
+    pen = (~covered * weight[None, :]).sum(1)
+    ln = base_len + length
+    if penalty is None:
+        return np.stack([pen, ln], 1)
+    return np.stack([penalty * pen + ln, np.zeros_like(pen)], 1)
+
+
+def _rows(chosen, pos, bad):
+    if not chosen:
+        z = np.zeros(pos.shape[1], bool)
+        return z, z
+    return pos[list(chosen)].any(0), bad[list(chosen)].any(0)
+
+
 def greedy(pos, bad, positive, weight, length, max_rules: int | None = None,
            penalty: int | None = None) -> list[int]:
-    """Add the rule that lowers the objective most, while one does."""
+    """A good hypothesis fast: add the rule that lowers the objective most while one does,
+    then local search (drop one rule, or swap one for another) until no move helps.
+    Vectorized over candidates: each move scans all of them in one [R, E] operation."""
+    weight = np.asarray(weight, np.int64)
+    length = np.asarray(length, np.int64)
     chosen: list[int] = []
     best = objective(chosen, pos, bad, positive, weight, length, penalty)
-    while max_rules is None or len(chosen) < max_rules:
-        trial = None
-        for r in range(pos.shape[0]):
-            if r in chosen:
-                continue
-            cost = objective(chosen + [r], pos, bad, positive, weight, length, penalty)
-            if cost < best and (trial is None or cost < trial[0]):
-                trial = (cost, r)
-        if trial is None:
-            break
-        best = trial[0]
-        chosen.append(trial[1])
-    return chosen
+    while True:
+        moves = []  # (cost, new hypothesis)
+        room = max_rules is None or len(chosen) < max_rules
+        bases = [(chosen, room)] + [([c for c in chosen if c != h], True) for h in chosen]
+        for i, (base, can_add) in enumerate(bases):
+            if i:  # drop one rule
+                moves.append((objective(base, pos, bad, positive, weight, length, penalty),
+                              base))
+            if can_add:
+                d, v = _rows(base, pos, bad)
+                c = _costs(d, v, pos, bad, positive, weight, length,
+                           int(length[base].sum()) if base else 0, penalty)
+                c[base + chosen] = np.iinfo(np.int64).max  # no duplicates, no no-op swap
+                r = int(np.lexsort((c[:, 1], c[:, 0]))[0])
+                moves.append(((int(c[r, 0]), int(c[r, 1])), sorted(base + [r])))
+        cost, hyp = min(moves, key=lambda m: m[0])
+        if cost >= best:
+            return chosen
+        best, chosen = cost, hyp
 
 
 def _merge_examples(pos, bad, positive, weight):
@@ -99,37 +138,85 @@ def _merge_examples(pos, bad, positive, weight):
     return p[:, keep], b[:, keep], kind[keep], w[keep], constant
 
 
+def useful(pos, bad, positive, weight, length, penalty: int | None = None) -> np.ndarray:
+    """bool[R]: candidates that may be in an optimal hypothesis (exact reductions).
+
+    Dropped: (1) a candidate whose undisputed gain -- the weight of positive examples it
+    derives without violating -- cannot pay for its length (sum objective: penalty * gain <
+    length; lexicographic: gain 0): removing it from any hypothesis is no worse; (2) a
+    candidate dominated by another (pos superset, bad subset, length <=; ties broken by
+    index): swapping it for its dominator is no worse. Dominance is O(R^2 E) in bool
+    matrix products, fine for the few hundred candidates clingo is given."""
+    weight = np.asarray(weight, np.int64)
+    gain = ((pos & ~bad & positive[None, :]) * weight[None, :]).sum(1)
+    ok = gain * penalty >= length if penalty is not None else gain > 0
+    idx = np.flatnonzero(ok)
+    if len(idx) < 2:
+        return ok
+    p = pos[idx].astype(np.float32)
+    b = bad[idx].astype(np.float32)
+    # sup[i, j]: candidate j derives every inc atom i does and violates nothing i does not
+    sup = ((p @ (1 - p).T) == 0).T & ((b @ (1 - b).T) == 0)
+    sup = sup.T  # sup[i, j]: j dominates-or-equals i in coverage
+    ln = np.asarray(length)[idx]
+    no_longer = ln[None, :] <= ln[:, None]
+    same = sup & sup.T & (ln[None, :] == ln[:, None])
+    order = np.arange(len(idx))
+    strict = sup & no_longer & (~same | (order[None, :] < order[:, None]))
+    np.fill_diagonal(strict, False)
+    out = np.zeros(len(pos), bool)
+    out[idx[~strict.any(1)]] = True
+    return out
+
+
+ENCODING = """
+{ in(R) : cand(R) }.
+viol(E) :- in(R), bad(R,E).
+cov(E) :- in(R), pos(R,E), not viol(E).
+:~ pex(E,W), not cov(E). [WP@HI,ex,E]
+:~ cex(E,W), viol(E). [WP@HI,ex,E]
+:~ in(R), len(R,L). [L@1,rule,R]
+% a chosen rule must alone derive positive examples worth its length (else drop it)
+two(E) :- pex(E,_), #count{R : in(R), pos(R,E)} >= 2.
+:- in(R), need(R,N), #sum{W,E : pos(R,E), pex(E,W), not viol(E), not two(E)} < N.
+#show in/1.
+"""
+
+
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
            length: np.ndarray, time_limit: float = 10.0, max_rules: int | None = None,
-           strategy: str = "bb", penalty: int | None = None) -> Selection:
-    """The optimal hypothesis over candidates (pos/bad bool[R, E]) by clingo."""
+           strategy: str = "bb", penalty: int | None = None, threads: int = 1) -> Selection:
+    """The optimal hypothesis over candidates (pos/bad bool[R, E], length int[R]) by clingo;
+    `chosen` indexes the given candidates. `optimal` is True only when clingo exhausted the
+    search (the optimum is proven); otherwise the best hypothesis found is returned."""
     t0 = time.perf_counter()
     weight = np.asarray(weight, np.int64)
-    start = greedy(pos, bad, positive, weight, length, max_rules, penalty)
-    g_pen = objective(start, pos, bad, positive, weight, length)[0]
+    length = np.asarray(length, np.int64)
+    keep = np.flatnonzero(useful(pos, bad, positive, weight, length, penalty))
+    pos, bad, sub_len = pos[keep], bad[keep], length[keep]
+    start = greedy(pos, bad, positive, weight, sub_len, max_rules, penalty)
+    g_pen = objective(start, pos, bad, positive, weight, sub_len)[0]
     hi, wp = ("2", "W") if penalty is None else ("1", f"W*{penalty}")
     p, b, kind, w, constant = _merge_examples(pos, bad, positive, weight)
-    facts = [f"cand({r}). len({r},{int(length[r])})." for r in range(pos.shape[0])]
-    for r, e in zip(*np.nonzero(p)):
-        facts.append(f"pos({r},{e}).")
-    for r, e in zip(*np.nonzero(b)):
-        facts.append(f"bad({r},{e}).")
-    for e in range(len(w)):
-        facts.append(f"{'pex' if kind[e] else 'cex'}({e},{int(w[e])}).")
+    need = [1 if penalty is None else -(-int(n) // penalty) for n in sub_len]
+    facts = [f"cand({r}). len({r},{int(sub_len[r])}). need({r},{need[r]})."
+             for r in range(pos.shape[0])]
+    facts += [f"pos({r},{e})." for r, e in zip(*np.nonzero(p))]
+    facts += [f"bad({r},{e})." for r, e in zip(*np.nonzero(b))]
+    facts += [f"{'pex' if kind[e] else 'cex'}({e},{int(w[e])})." for e in range(len(w))]
     facts += [f"#heuristic in({r}). [1,true]" for r in start]
-    program = """
-    { in(R) : cand(R) }.
-    viol(E) :- in(R), bad(R,E).
-    cov(E) :- in(R), pos(R,E), not viol(E).
-    :~ pex(E,W), not cov(E). [WP@HI,ex,E]
-    :~ cex(E,W), viol(E). [WP@HI,ex,E]
-    :~ in(R), len(R,L). [L@1,rule,R]
-    #show in/1.
-    """.replace("WP", wp).replace("HI", hi)
+    program = ENCODING.replace("WP", wp).replace("HI", hi)
     if max_rules is not None:
         program += f":- #count{{R : in(R)}} > {max_rules}.\n"
-    ctl = clingo.Control(["--opt-mode=opt", f"--opt-strategy={strategy}", "--heuristic=Domain",
-                          "--warn=none"])
+    # the start's cost as clingo counts it (constants left out): its first model is no worse
+    pen, ln = objective(start, pos, bad, positive, weight, sub_len)
+    bound = (f"{penalty * (pen - constant) + ln}" if penalty is not None
+             else f"{pen - constant},{ln}")
+    args = [f"--opt-mode=opt,{bound}", f"--opt-strategy={strategy}", "--heuristic=Domain",
+            "--warn=none"]
+    if threads > 1:
+        args.append(f"--parallel-mode={threads},compete")
+    ctl = clingo.Control(args)
     ctl.add("base", [], program + "\n".join(facts))
     ctl.ground([("base", [])])
     best: list = []
@@ -143,14 +230,14 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
         if not finished:
             handle.cancel()
         result = handle.get()
+    # exhausted with no model under the bound: nothing beats the start, which is optimal
     optimal = bool(finished and result.exhausted)
     chosen = sorted(best[0]) if best else start
-    if (objective(start, pos, bad, positive, weight, length, penalty)
-            < objective(chosen, pos, bad, positive, weight, length, penalty)):
-        chosen, optimal = start, False
-    pen, ln = objective(chosen, pos, bad, positive, weight, length)
-    del constant
-    return Selection(tuple(int(c) for c in chosen), pen, ln, optimal,
+    if (objective(start, pos, bad, positive, weight, sub_len, penalty)
+            < objective(chosen, pos, bad, positive, weight, sub_len, penalty)):
+        chosen = start
+    pen, ln = objective(chosen, pos, bad, positive, weight, sub_len)
+    return Selection(tuple(int(keep[c]) for c in chosen), pen, ln, optimal,
                      time.perf_counter() - t0, g_pen)
 
 

@@ -1,0 +1,69 @@
+"""Planted rules: examples labelled by known rules (clingo's answer sets on random contexts,
+see learn_helpers) -> the learner recovers those rules at rule distance 0; with a fraction
+of the labels flipped it still does, and the flipped examples are exactly the uncovered
+ones."""
+
+import numpy as np
+import pytest
+from learn_helpers import planted_examples, signature
+
+from pomcp_jax.learn import coverage as C
+from pomcp_jax.learn.distance import distance
+from pomcp_jax.learn.learner import learn_head
+from pomcp_jax.learn.space import build_space, load_bias
+
+PLANTED = {
+    "east": "east :- target(R), delta_x(R,D), D >= 1.",
+    "exit": "exit :- guess(R,V), V <= 40, not sampled(R), num_sampled(N), N >= 25.",
+    "check": "check(R) :- target(R), not sampled(R), guess(R,V), V <= 40.",
+    "sample": "sample(R) :- target(R), dist(R,D), D <= 0, not sampled(R), guess(R,V), "
+              "V >= 90.",
+}
+HEADS = {"east": False, "exit": False, "check": True, "sample": True}
+
+
+def _missed(examples, bias, head, result):
+    """bool[E]: the examples of `head` that the learned rules do not cover."""
+    task = examples.tasks[head]
+    space = build_space(bias, head, HEADS[head])
+    cov = C.coverage(space, task, examples, 4)
+    pos, bad = cov.unpack("pos"), cov.unpack("bad")
+    texts = {r.text for r in result.rules}
+    from pomcp_jax.learn.space import rule_text
+    sig = signature()
+    rows = [r for r in range(space.size) if rule_text(space, r, bias, sig) in texts]
+    assert len(rows) == len(texts)
+    return ~(np.where(task.inc >= 0, pos[rows].any(0), True) & ~bad[rows].any(0))
+
+
+@pytest.fixture(scope="module")
+def clean():
+    return planted_examples("\n".join(PLANTED.values()), HEADS, 1000, seed=5)
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return planted_examples("\n".join(PLANTED.values()), HEADS, 1000, seed=5, flip=0.03)
+
+
+@pytest.mark.parametrize("head", list(PLANTED))
+def test_planted_rules_are_recovered_at_distance_zero(clean, head):
+    examples, _ = clean
+    sig = signature()
+    bias = load_bias("rules/rocksample.bias", sig)
+    h = learn_head(examples, bias, sig, head, HEADS[head], time_limit=20)
+    text = "\n".join(r.text for r in h.rules)
+    assert distance(text, PLANTED[head])[head]["distance"] == 0, text
+    assert h.uncovered == 0 and h.optimal
+
+
+@pytest.mark.parametrize("head", list(PLANTED))
+def test_flipped_labels_still_recover_the_rules_and_are_the_uncovered_ones(noisy, head):
+    examples, flipped = noisy
+    sig = signature()
+    bias = load_bias("rules/rocksample.bias", sig)
+    h = learn_head(examples, bias, sig, head, HEADS[head], time_limit=20)
+    text = "\n".join(r.text for r in h.rules)
+    assert distance(text, PLANTED[head])[head]["distance"] == 0, text
+    assert h.uncovered == flipped[head].sum()
+    assert (_missed(examples, bias, head, h) == flipped[head]).all()
