@@ -260,3 +260,28 @@ def episode_steps(traces: Traces) -> list[np.ndarray]:
     order = np.lexsort((traces.steps["t"], traces.steps["episode"]))
     bounds = np.cumsum(traces.episodes["steps"])[:-1]
     return np.split(order, bounds)
+
+
+def trace_contexts(path: str | os.PathLike, signature, domain: str | None = None
+                   ) -> dict[str, np.ndarray]:
+    """The distinct root-feature contexts of a trace file (leading axis U), for
+    `pomcp-jax verify --traces`: every context the planner met, once. The file must hold
+    `domain` (if given) and features of the signature's shapes (e.g. the same number of
+    rocks), else a ValueError says what differs."""
+    traces = load_traces(path)
+    if domain is not None and traces.domain != domain:
+        raise ValueError(f"trace file {path} holds {traces.domain}, not {domain}")
+    sizes = dict(signature.entities)
+    cols = []
+    for p in signature.features:
+        if p.name not in traces.features:
+            raise ValueError(f"trace file {path} has no feature {p.name!r}")
+        x = np.asarray(traces.features[p.name])
+        want = tuple(sizes[d] for d in p.args)
+        if x.shape[1:] != want:
+            raise ValueError(f"trace file {path}: feature {p.name} has shape {x.shape[1:]}, "
+                             f"the domain's is {want} (other domain options?)")
+        cols.append(x.reshape(len(x), -1).astype(np.int64))
+    _, first = np.unique(np.concatenate(cols, axis=1), axis=0, return_index=True)
+    first = np.sort(first)
+    return {p.name: np.asarray(traces.features[p.name])[first] for p in signature.features}

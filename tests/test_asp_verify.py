@@ -119,7 +119,7 @@ def test_cli_verify_rejects_a_missing_or_unsupported_trace_file(tmp_path, capsys
     trace.write_bytes(b"x")
     code = cli.main(["verify", "rules/battery_paper.lp", "--domain", "battery", "--traces",
                      str(trace)])
-    assert code == 2 and "not supported yet" in capsys.readouterr().err
+    assert code == 2 and "corrupt or truncated" in capsys.readouterr().err
 
 
 def test_cli_compile_prints_the_signature_and_the_compiled_rules(capsys):

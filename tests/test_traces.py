@@ -61,3 +61,24 @@ def test_bad_files_raise_one_line_value_errors(tmp_path, damage):
         load_traces(path)
     message = str(info.value)
     assert str(path) in message and "\n" not in message
+
+
+def test_verify_checks_every_distinct_context_of_a_trace_file(tmp_path, capsys):
+    import domains
+    from pomcp_jax import cli
+    from pomcp_jax.asp import random_contexts
+    from pomcp_jax.traces import trace_contexts
+
+    sig = domains.make("battery", length=35).signature
+    t = _traces(2, 20)
+    feats = random_contexts(sig, 40, seed=4)
+    feats = {k: np.concatenate([v[:30], v[:10]]) for k, v in feats.items()}  # 10 repeats
+    path = tmp_path / "t.npz"
+    save_traces(Traces(t.meta, t.episodes, t.steps, feats, t.states), path)
+    assert len(trace_contexts(path, sig, "battery")["dist_next"]) == 30
+    code = cli.main(["verify", "rules/battery_paper.lp", "--domain", "battery", "--length",
+                     "35", "--traces", str(path), "--random", "0"])
+    out = capsys.readouterr().out
+    assert code == 0 and "distinct trace contexts: 30" in out and "contexts checked: 30" in out
+    with pytest.raises(ValueError, match="holds battery"):
+        trace_contexts(path, sig, "rocksample")

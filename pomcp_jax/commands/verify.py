@@ -6,8 +6,6 @@ supported fragment (or any other user error).
 
 from __future__ import annotations
 
-import os
-
 HELP = "check that the compiled rule mask equals clingo's brave-optimal actions"
 
 
@@ -41,20 +39,24 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    import numpy as np
+
     from pomcp_jax.asp import compile_rules, random_contexts, verify_rules
 
     if args.random < 0:
         raise ValueError("--random must be >= 0")
-    if args.traces is not None:
-        if not os.path.exists(args.traces):
-            raise ValueError(f"trace file {args.traces} does not exist")
-        raise ValueError(f"trace file {args.traces}: reading trace contexts is not supported "
-                         "yet (the trace format is not final); use --random")
     domain, signature = make_signature(args)
     compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions)
     contexts = random_contexts(signature, args.random, args.seed)
+    source = f"random contexts: {args.random} (seed {args.seed})"
+    if args.traces is not None:
+        from pomcp_jax.traces import trace_contexts
+
+        traced = trace_contexts(args.traces, signature, args.domain)
+        contexts = {k: np.concatenate([v, traced[k].astype(v.dtype)]) for k, v in
+                    contexts.items()}
+        source += f"; distinct trace contexts: {len(next(iter(traced.values())))}"
     report = verify_rules(compiled, signature, contexts, max_examples=args.examples)
-    print(f"rules: {args.rules}; domain: {args.domain}; random contexts: {args.random} "
-          f"(seed {args.seed})")
+    print(f"rules: {args.rules}; domain: {args.domain}; {source}")
     print(report.text(domain.action_names))
     return 0 if report.ok else 1
