@@ -77,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
         state = "optimal" if h.optimal else "best found"
         print(f"  {h.head:<9} |S_M| {h.space:>7}  distinct {h.distinct:>6}  rules "
               f"{len(h.rules)}  not covered {h.uncovered}/{h.total}  {state}  "
-              f"{sum(h.seconds.values()):.2f} s", flush=True)
+              f"{sum(v for k, v in h.seconds.items() if not k.endswith('_cpu')):.2f} s", flush=True)
 
     result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
                    args.penalty or None, progress, example_seconds=t1 - t0,

@@ -51,12 +51,12 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
                strategy: str = "bb", penalty: int | None = 1) -> HeadResult:
     task = examples.tasks[head]
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     space = build_space(bias, head, with_var)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     cov = C.coverage(space, task, examples, n)
     keep = C.collapse(space, cov)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     positive = task.inc >= 0
     w = task.weight
     planes = C.weight_planes(w)
@@ -74,7 +74,7 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
     pos, bad = sub.unpack("pos"), sub.unpack("bad")
     sel = S.select(pos, bad, positive, w, space.length[keep], time_limit=time_limit,
                    strategy=strategy, penalty=penalty)
-    t3 = time.perf_counter()
+    t3, c3 = time.perf_counter(), time.process_time()
     chosen = [int(keep[i]) for i in sel.chosen]
     rules = []
     for i, r in zip(sel.chosen, chosen):
@@ -89,7 +89,9 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
         int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
         space_size(bias, head), distinct,
         len(keep), sel.optimal, pruned,
-        {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2})
+        # *_cpu: process CPU seconds (all threads: per stage only with workers=1)
+        {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2,
+         "space_cpu": c1 - c0, "coverage_cpu": c2 - c1, "selection_cpu": c3 - c2})
     weak = dict(bias.weak).get(head)
     order = examples.orderings.get(head)
     if weak and order is not None and rules:
@@ -194,7 +196,8 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
             if progress:
                 progress(heads[-1])
     seconds = {"examples": example_seconds}
-    for stage in ("space", "coverage", "selection", "weak"):
+    for stage in ("space", "coverage", "selection", "weak", "space_cpu", "coverage_cpu",
+                  "selection_cpu"):
         seconds[stage] = sum(h.seconds.get(stage, 0.0) for h in heads)
     seconds["heads_wall"] = time.perf_counter() - t0  # < the stage sum with workers > 1
     return LearnResult(tuple(heads), examples.raw_examples, examples.merged_examples,

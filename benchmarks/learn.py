@@ -1,0 +1,100 @@
+"""Benchmark of the rule learner on real trace files: the time of each stage, |S_M|,
+examples before/after merging, and per head whether the optimum was proven.
+
+    python benchmarks/learn.py TRACES [--bias FILE] [--time-limit S] [--repeat 2]
+        [--workers 2] [--reference rules/rocksample_paper.lp] [--json OUT]
+
+Each repeat runs the whole pipeline twice: once with one worker (stage times are then
+exact, wall and CPU) and once with `--workers` threads (the total wall time, what the
+issue's "<= 10 s on 2 cores" target is about). On a shared machine wall time is noisy and
+CPU time is the steadier number: both are printed, for every repeat.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+
+def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int,
+        reference: str | None) -> dict:
+    import domains
+    from pomcp_jax.learn import build_examples, distance, learn, load_bias
+    from pomcp_jax.traces import load_traces
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    traces = load_traces(traces_path)
+    params = {k: v for k, v in traces.meta["domain_params"].items() if v is not None}
+    if "num_rocks" in params:
+        params["rocks"] = params.pop("num_rocks")
+    params = {k: v for k, v in params.items() if k in domains.DOMAINS[traces.domain][2]}
+    sig = domains.make(traces.domain, **params).signature
+    examples = build_examples(traces, sig)
+    t1, c1 = time.perf_counter(), time.process_time()
+    bias = load_bias(bias_path or os.path.join("rules", f"{traces.domain}.bias"), sig)
+    result = learn(examples, bias, sig, time_limit=time_limit, workers=workers)
+    t2, c2 = time.perf_counter(), time.process_time()
+    out = {"traces": traces_path, "workers": workers, "time_limit": time_limit,
+           "examples_raw": result.examples_raw, "examples_merged": result.examples_merged,
+           "uncovered_pct": 100 * result.uncovered_fraction,
+           "examples_s": t1 - t0, "examples_cpu": c1 - c0, "total_s": t2 - t0,
+           "total_cpu": c2 - c0, "stages": result.seconds,
+           "heads": {h.head: {"space": h.space, "distinct": h.distinct,
+                              "considered": h.considered, "optimal": h.optimal,
+                              "uncovered": h.uncovered, "total": h.total,
+                              "seconds": h.seconds} for h in result.heads}}
+    if reference:
+        d = distance(result.program(), reference)
+        out["distance"] = sum(v["distance"] for v in d.values())
+        out["distance_per_head"] = {k: v["distance"] for k, v in d.items()}
+    return out
+
+
+def show(r: dict) -> None:
+    s = r["stages"]
+    proven = sum(h["optimal"] for h in r["heads"].values())
+    print(f"workers {r['workers']}: examples {r['examples_raw']} -> {r['examples_merged']} "
+          f"merged; non-covered {r['uncovered_pct']:.1f} %; optimal proven "
+          f"{proven}/{len(r['heads'])} heads"
+          + (f"; distance {r['distance']}" if "distance" in r else ""))
+    print(f"  total {r['total_s']:.2f} s wall / {r['total_cpu']:.2f} s CPU; examples "
+          f"{r['examples_s']:.2f}/{r['examples_cpu']:.2f}; heads wall {s['heads_wall']:.2f}")
+    if r["workers"] == 1:
+        print("  stages (wall / CPU s): " + ", ".join(
+            f"{k} {s[k]:.2f}/{s.get(k + '_cpu', float('nan')):.2f}"
+            for k in ("space", "coverage", "selection")))
+        for h, v in r["heads"].items():
+            print(f"    {h:<9} |S_M| {v['space']:>6} distinct {v['distinct']:>6} clingo "
+                  f"{v['considered']:>4} {'optimal' if v['optimal'] else 'best found':<10} "
+                  f"uncovered {v['uncovered']}/{v['total']}  sel "
+                  f"{v['seconds']['selection']:.2f}/{v['seconds']['selection_cpu']:.2f} s")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("traces")
+    ap.add_argument("--bias")
+    ap.add_argument("--time-limit", type=float, default=2.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--reference")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    runs = []
+    for _ in range(args.repeat):
+        for workers in sorted({1, args.workers}):
+            runs.append(run(args.traces, args.bias, args.time_limit, workers, args.reference))
+            show(runs[-1])
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(runs, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
