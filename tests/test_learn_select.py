@@ -40,3 +40,34 @@ def test_weak_costs_match_clingo_model_cost():
             # clingo leaves out levels that have no ground weak constraint
             k = len(costs[-1])
             assert costs[-1] == ours[len(ours) - k:] and not any(ours[:len(ours) - k])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_exact_reductions_keep_the_optimum(seed):
+    """Dominated and unpaying candidates are dropped; the optimum over the rest (brute force
+    over <= 3 rules) equals the optimum over all candidates."""
+    from pomcp_jax.learn.select import useful
+
+    rng = np.random.default_rng(100 + seed)
+    r, e = 9, 30
+    pos, bad = rng.random((r, e)) < 0.4, rng.random((r, e)) < 0.08
+    pos[1], bad[1] = pos[0], bad[0]  # a duplicate
+    pos[2], bad[2] = pos[0] & (rng.random(e) < 0.5), bad[0] | bad[3]  # dominated by 0
+    positive, w = rng.random(e) < 0.6, rng.integers(1, 4, e)
+    length = rng.integers(2, 6, r)
+    length[1] = length[2] = length[0] + 1
+    for penalty in (None, 1):
+        keep = np.flatnonzero(useful(pos, bad, positive, w, length, penalty))
+        assert 1 not in keep and 2 not in keep
+        full = brute_force(pos, bad, positive, w, length, 3, penalty)
+        assert brute_force(pos[keep], bad[keep], positive, w, length[keep], 3,
+                           penalty) == full
+        sel = select(pos, bad, positive, w, length, penalty=penalty)
+        assert sel.optimal
+        assert objective(sel.chosen, pos, bad, positive, w, length, penalty) == full
+
+
+def test_no_useful_candidate_gives_the_empty_hypothesis():
+    pos = np.zeros((3, 5), bool)
+    sel = select(pos, pos, np.ones(5, bool), np.ones(5), np.full(3, 2), penalty=1)
+    assert sel.chosen == () and sel.optimal and sel.penalty == 5

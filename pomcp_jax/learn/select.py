@@ -99,7 +99,7 @@ def greedy(pos, bad, positive, weight, length, max_rules: int | None = None,
     length = np.asarray(length, np.int64)
     chosen: list[int] = []
     best = objective(chosen, pos, bad, positive, weight, length, penalty)
-    while True:
+    while pos.shape[0]:
         moves = []  # (cost, new hypothesis)
         room = max_rules is None or len(chosen) < max_rules
         bases = [(chosen, room)] + [([c for c in chosen if c != h], True) for h in chosen]
@@ -116,8 +116,9 @@ def greedy(pos, bad, positive, weight, length, max_rules: int | None = None,
                 moves.append(((int(c[r, 0]), int(c[r, 1])), sorted(base + [r])))
         cost, hyp = min(moves, key=lambda m: m[0])
         if cost >= best:
-            return chosen
+            break
         best, chosen = cost, hyp
+    return chosen
 
 
 def _merge_examples(pos, bad, positive, weight):
@@ -192,15 +193,20 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     t0 = time.perf_counter()
     weight = np.asarray(weight, np.int64)
     length = np.asarray(length, np.int64)
-    keep = np.flatnonzero(useful(pos, bad, positive, weight, length, penalty))
-    pos, bad, sub_len = pos[keep], bad[keep], length[keep]
-    start = greedy(pos, bad, positive, weight, sub_len, max_rules, penalty)
-    g_pen = objective(start, pos, bad, positive, weight, sub_len)[0]
-    hi, wp = ("2", "W") if penalty is None else ("1", f"W*{penalty}")
+    # everything below works on merged examples: the same objective up to a constant
     p, b, kind, w, constant = _merge_examples(pos, bad, positive, weight)
+    keep = np.flatnonzero(useful(p, b, kind, w, length, penalty))
+    p, b, kind, w, more = _merge_examples(p[keep], b[keep], kind, w)
+    constant += more
+    sub_len = length[keep]
+    if not len(keep):  # no rule can help: the empty hypothesis is optimal
+        return Selection((), constant, 0, True, time.perf_counter() - t0, constant)
+    start = greedy(p, b, kind, w, sub_len, max_rules, penalty)
+    g_pen = objective(start, p, b, kind, w, sub_len)[0] + constant
+    hi, wp = ("2", "W") if penalty is None else ("1", f"W*{penalty}")
     need = [1 if penalty is None else -(-int(n) // penalty) for n in sub_len]
     facts = [f"cand({r}). len({r},{int(sub_len[r])}). need({r},{need[r]})."
-             for r in range(pos.shape[0])]
+             for r in range(p.shape[0])]
     facts += [f"pos({r},{e})." for r, e in zip(*np.nonzero(p))]
     facts += [f"bad({r},{e})." for r, e in zip(*np.nonzero(b))]
     facts += [f"{'pex' if kind[e] else 'cex'}({e},{int(w[e])})." for e in range(len(w))]
@@ -209,9 +215,8 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     if max_rules is not None:
         program += f":- #count{{R : in(R)}} > {max_rules}.\n"
     # the start's cost as clingo counts it (constants left out): its first model is no worse
-    pen, ln = objective(start, pos, bad, positive, weight, sub_len)
-    bound = (f"{penalty * (pen - constant) + ln}" if penalty is not None
-             else f"{pen - constant},{ln}")
+    pen, ln = objective(start, p, b, kind, w, sub_len)
+    bound = f"{penalty * pen + ln}" if penalty is not None else f"{pen},{ln}"
     args = [f"--opt-mode=opt,{bound}", f"--opt-strategy={strategy}", "--heuristic=Domain",
             "--warn=none"]
     if threads > 1:
@@ -233,10 +238,11 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     # exhausted with no model under the bound: nothing beats the start, which is optimal
     optimal = bool(finished and result.exhausted)
     chosen = sorted(best[0]) if best else start
-    if (objective(start, pos, bad, positive, weight, sub_len, penalty)
-            < objective(chosen, pos, bad, positive, weight, sub_len, penalty)):
+    if (objective(start, p, b, kind, w, sub_len, penalty)
+            < objective(chosen, p, b, kind, w, sub_len, penalty)):
         chosen = start
-    pen, ln = objective(chosen, pos, bad, positive, weight, sub_len)
+    pen, ln = objective(chosen, p, b, kind, w, sub_len)
+    pen += constant
     return Selection(tuple(int(keep[c]) for c in chosen), pen, ln, optimal,
                      time.perf_counter() - t0, g_pen)
 
