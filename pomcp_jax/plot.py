@@ -218,8 +218,10 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
     y: "return" (default for evaluate sweeps), "undiscounted", "growth" (needs a baseline,
     default "legal"), or for learn sweeps "uncovered_pct,distance" (the default: two panels).
     """
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        raise ValueError("plotting needs matplotlib: pip install 'pomcp-jax[plot]'") from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
