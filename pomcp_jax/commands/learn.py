@@ -1,8 +1,19 @@
 """`pomcp-jax learn`: learn ASP rules from a trace file (examples as in the paper, 5.2).
 
 The domain options may be left out when the trace file records them. Progress is printed per
-head task; `--json` writes the report (non-covered examples, stage times, |S_M|, rule
-distance to `--reference`) for the robustness study (`--fraction F --seed K`).
+head task; `--json` writes the report (non-covered examples, stage times, |S_M|, optimal
+proven per head, rule distance to `--reference`).
+
+The robustness study (the paper's Fig. 4a/b) is this command on a fraction of the examples,
+compared with the rules learned from all of them:
+
+    pomcp-jax learn --traces T.npz --out full.lp
+    pomcp-jax learn --traces T.npz --fraction F --seed K --reference full.lp \
+        --out F_K.lp --json F_K.json    # F = 0.1 .. 1.0, K = 0, 1, 2
+
+and each JSON's `uncovered_fraction` (Fig. 4a) and `distance_normalized` (Fig. 4b; per head
+in `distance`) are the points; `pomcp-jax sweep experiments/robustness.toml` runs exactly
+these invocations (`pomcp_jax.sweep.learn_cell`) and plots them.
 """
 
 from __future__ import annotations
