@@ -18,10 +18,12 @@ from pomcp_jax.asp import compile_rules, verify_rules
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances
 from pomcp_jax.evaluate import Evaluation, evaluate
+from pomcp_jax.learn import learn_rules
 from pomcp_jax.search import search
 from pomcp_jax.tree import Tree
 
 __all__ = [
     "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree", "compile_rules",
-    "evaluate", "run_episode", "run_episodes", "sample_instances", "search", "verify_rules",
+    "evaluate", "learn_rules", "run_episode", "run_episodes", "sample_instances", "search",
+    "verify_rules",
 ]
