@@ -186,7 +186,8 @@ two(E) :- pex(E,_), #count{R : in(R), pos(R,E)} >= 2.
 
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
            length: np.ndarray, time_limit: float = 10.0, max_rules: int | None = None,
-           strategy: str = "bb", penalty: int | None = None, threads: int = 1) -> Selection:
+           strategy: str = "bb", penalty: int | None = None, threads: int = 1,
+           clingo_args: tuple[str, ...] = ()) -> Selection:
     """The optimal hypothesis over candidates (pos/bad bool[R, E], length int[R]) by clingo;
     `chosen` indexes the given candidates. `optimal` is True only when clingo exhausted the
     search (the optimum is proven); otherwise the best hypothesis found is returned."""
@@ -221,6 +222,7 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
             "--warn=none"]
     if threads > 1:
         args.append(f"--parallel-mode={threads},compete")
+    args += list(clingo_args)
     ctl = clingo.Control(args)
     ctl.add("base", [], program + "\n".join(facts))
     ctl.ground([("base", [])])
