@@ -46,8 +46,13 @@ def update(key: rng.Key, domain: Domain, instance: Instance, particles: State,
     weights = jax.vmap(domain.obs_likelihood, in_axes=(0, None, None, None))(
         stepped, action, obs, instance)
     depleted = ~(weights.sum() > 0)
-    index = systematic_resample(k_resample, jnp.where(depleted, 1.0, weights))
-    fresh = domain.sample_from_summary(k_fresh, summary, real_state, instance, num)
-    new = jax.tree_util.tree_map(
-        lambda kept, new: jnp.where(depleted, new, kept[index]), stepped, fresh)
-    return new, depleted
+
+    def resample():
+        index = systematic_resample(k_resample, weights)
+        return jax.tree_util.tree_map(lambda x: x[index], stepped)
+
+    def reinvigorate():
+        return domain.sample_from_summary(k_fresh, summary, real_state, instance, num)
+
+    # A real branch on CPU (one lane), a select under vmap: either way only the needed work.
+    return jax.lax.cond(depleted, reinvigorate, resample), depleted
