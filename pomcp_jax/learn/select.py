@@ -5,13 +5,17 @@ Objective: by default ILASP's, one sum `penalty * (weight of uncovered examples)
 with `penalty=None`, lexicographic: first the uncovered weight, then the length. Before clingo sees the task, examples
 with identical coverage over the candidates are merged, and examples no candidate can change
 (a positive example no candidate derives, a counterexample no candidate violates) are left
-out as constants. The encoding:
+out as constants. The encoding (written ground into clingo's backend, see `_ground`):
 
     { in(R) : cand(R) }.
     viol(E) :- in(R), bad(R,E).
     cov(E)  :- in(R), pos(R,E), not viol(E).
     :~ pex(E,W), not cov(E). [W@2,E]      :~ cex(E,W), viol(E). [W@2,E]
     :~ in(R), len(R,L). [L@1,rule,R]
+    two(E) :- pex(E,_), #count{R : in(R), pos(R,E)} >= 2.
+    :- in(R), need(R,N), #sum{W,E : pos(R,E), pex(E,W), not viol(E), not two(E)} < N.
+
+(lexicographic: levels 2 and 1; ILASP's sum: both at level 1, example weights times P).
 
 Exact reductions before clingo (none changes the optimum): a candidate *dominated* by
 another (derives a superset of its inc atoms, violates a subset, is no longer) is dropped; so
@@ -170,18 +174,50 @@ def useful(pos, bad, positive, weight, length, penalty: int | None = None) -> np
     return out
 
 
-ENCODING = """
-{ in(R) : cand(R) }.
-viol(E) :- in(R), bad(R,E).
-cov(E) :- in(R), pos(R,E), not viol(E).
-:~ pex(E,W), not cov(E). [WP@HI,ex,E]
-:~ cex(E,W), viol(E). [WP@HI,ex,E]
-:~ in(R), len(R,L). [L@1,rule,R]
-% a chosen rule must alone derive positive examples worth its length (else drop it)
-two(E) :- pex(E,_), #count{R : in(R), pos(R,E)} >= 2.
-:- in(R), need(R,N), #sum{W,E : pos(R,E), pex(E,W), not viol(E), not two(E)} < N.
-#show in/1.
-"""
+def _ground(ctl: clingo.Control, p, b, kind, w, length, need, start, penalty, max_rules
+            ) -> list[int]:
+    """Writes the ground encoding (module docstring) straight into clingo's backend: one
+    weight rule per example instead of one fact per (rule, example) pair, which saves the
+    parsing and grounding of ~10^5 facts (about a second per head). Returns the literal of
+    `in(r)` per candidate."""
+    r_count, _ = p.shape
+    hi, scale = (2, 1) if penalty is None else (1, penalty)
+    with ctl.backend() as bk:
+        ins = [bk.add_atom(clingo.Function("in", [clingo.Number(r)])) for r in range(r_count)]
+        bk.add_rule(ins, [], choice=True)
+        ok_lit: dict[int, int] = {}
+        minimize = []
+        for e in range(p.shape[1]):
+            rb = np.flatnonzero(b[:, e])
+            viol = None
+            if len(rb):
+                viol = bk.add_atom()
+                bk.add_weight_rule([viol], 1, [(ins[r], 1) for r in rb])
+            if kind[e]:
+                body = [(ins[r], 1) for r in np.flatnonzero(p[:, e])]
+                derived, two, cov, ok = bk.add_atom(), bk.add_atom(), bk.add_atom(), bk.add_atom()
+                bk.add_weight_rule([derived], 1, body)
+                bk.add_weight_rule([two], 2, body)
+                bk.add_rule([cov], [derived] + ([-viol] if viol else []))
+                bk.add_rule([ok], [-two] + ([-viol] if viol else []))
+                ok_lit[e] = ok
+                minimize.append((-cov, int(w[e]) * scale))
+            elif viol is not None:
+                minimize.append((viol, int(w[e]) * scale))
+        bk.add_minimize(hi, minimize)
+        bk.add_minimize(1, [(ins[r], int(length[r])) for r in range(r_count)])
+        for r in range(r_count):  # the minimality cut
+            alone = [(ok_lit[e], int(w[e])) for e in np.flatnonzero(p[r] & kind)]
+            pays = bk.add_atom()
+            bk.add_weight_rule([pays], int(need[r]), alone)
+            bk.add_rule([], [ins[r], -pays])
+        if max_rules is not None:
+            over = bk.add_atom()
+            bk.add_weight_rule([over], max_rules + 1, [(lit, 1) for lit in ins])
+            bk.add_rule([], [over])
+        for r in start:
+            bk.add_heuristic(ins[r], clingo.backend.HeuristicType.True_, 1, 0, [])
+    return ins
 
 
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
@@ -204,17 +240,7 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
         return Selection((), constant, 0, True, time.perf_counter() - t0, constant)
     start = greedy(p, b, kind, w, sub_len, max_rules, penalty)
     g_pen = objective(start, p, b, kind, w, sub_len)[0] + constant
-    hi, wp = ("2", "W") if penalty is None else ("1", f"W*{penalty}")
     need = [1 if penalty is None else -(-int(n) // penalty) for n in sub_len]
-    facts = [f"cand({r}). len({r},{int(sub_len[r])}). need({r},{need[r]})."
-             for r in range(p.shape[0])]
-    facts += [f"pos({r},{e})." for r, e in zip(*np.nonzero(p))]
-    facts += [f"bad({r},{e})." for r, e in zip(*np.nonzero(b))]
-    facts += [f"{'pex' if kind[e] else 'cex'}({e},{int(w[e])})." for e in range(len(w))]
-    facts += [f"#heuristic in({r}). [1,true]" for r in start]
-    program = ENCODING.replace("WP", wp).replace("HI", hi)
-    if max_rules is not None:
-        program += f":- #count{{R : in(R)}} > {max_rules}.\n"
     # the start's cost as clingo counts it (constants left out): its first model is no worse
     pen, ln = objective(start, p, b, kind, w, sub_len)
     bound = f"{penalty * pen + ln}" if penalty is not None else f"{pen},{ln}"
@@ -224,12 +250,11 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
         args.append(f"--parallel-mode={threads},compete")
     args += list(clingo_args)
     ctl = clingo.Control(args)
-    ctl.add("base", [], program + "\n".join(facts))
-    ctl.ground([("base", [])])
+    in_lits = _ground(ctl, p, b, kind, w, sub_len, need, start, penalty, max_rules)
     best: list = []
 
     def on_model(model: clingo.Model) -> None:
-        best[:] = [[s.arguments[0].number for s in model.symbols(shown=True)],
+        best[:] = [[r for r, lit in enumerate(in_lits) if model.is_true(lit)],
                    list(model.cost)]
 
     with ctl.solve(on_model=on_model, async_=True) as handle:
