@@ -2,7 +2,7 @@
 examples before/after merging, and per head whether the optimum was proven.
 
     python benchmarks/learn.py TRACES [--bias FILE] [--time-limit S] [--repeat 2]
-        [--workers 2] [--reference rules/rocksample_paper.lp] [--json OUT]
+        [--workers 2] [--budget S] [--reference rules/rocksample_paper.lp] [--json OUT]
 
 Each repeat runs the whole pipeline twice: once with one worker (stage times are then
 exact, wall and CPU) and once with `--workers` threads (the total wall time, what the
@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 
 def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int,
-        reference: str | None) -> dict:
+        reference: str | None, budget: float | None = None) -> dict:
     import domains
     from pomcp_jax.learn import build_examples, distance, learn, load_bias
     from pomcp_jax.traces import load_traces
@@ -37,9 +37,11 @@ def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int
     examples = build_examples(traces, sig)
     t1, c1 = time.perf_counter(), time.process_time()
     bias = load_bias(bias_path or os.path.join("rules", f"{traces.domain}.bias"), sig)
-    result = learn(examples, bias, sig, time_limit=time_limit, workers=workers)
+    result = learn(examples, bias, sig, time_limit=time_limit, workers=workers,
+                   budget=budget)
     t2, c2 = time.perf_counter(), time.process_time()
     out = {"traces": traces_path, "workers": workers, "time_limit": time_limit,
+           "budget": budget,
            "examples_raw": result.examples_raw, "examples_merged": result.examples_merged,
            "uncovered_pct": 100 * result.uncovered_fraction,
            "examples_s": t1 - t0, "examples_cpu": c1 - c0, "total_s": t2 - t0,
@@ -58,7 +60,7 @@ def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int
 def show(r: dict) -> None:
     s = r["stages"]
     proven = sum(h["optimal"] for h in r["heads"].values())
-    print(f"workers {r['workers']}: examples {r['examples_raw']} -> {r['examples_merged']} "
+    print(f"workers {r['workers']} budget {r['budget']}: examples {r['examples_raw']} -> {r['examples_merged']} "
           f"merged; non-covered {r['uncovered_pct']:.1f} %; optimal proven "
           f"{proven}/{len(r['heads'])} heads"
           + (f"; distance {r['distance']}" if "distance" in r else ""))
@@ -81,6 +83,7 @@ def main() -> int:
     ap.add_argument("--bias")
     ap.add_argument("--time-limit", type=float, default=2.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--budget", type=float, help="learn(budget=...) for the multi-worker runs")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--reference")
     ap.add_argument("--json")
@@ -88,7 +91,9 @@ def main() -> int:
     runs = []
     for _ in range(args.repeat):
         for workers in sorted({1, args.workers}):
-            runs.append(run(args.traces, args.bias, args.time_limit, workers, args.reference))
+            budget = args.budget if workers > 1 else None
+            runs.append(run(args.traces, args.bias, args.time_limit, workers, args.reference,
+                            budget))
             show(runs[-1])
     if args.json:
         with open(args.json, "w") as f:

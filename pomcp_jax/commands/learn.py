@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="candidates per head given to clingo (300)")
     parser.add_argument("--strategy", default="bb", choices=("bb", "usc"),
                         help="clingo --opt-strategy")
+    parser.add_argument("--time-budget", type=float,
+                        help="seconds for all heads together (shared out as heads start)")
     parser.add_argument("--workers", type=int, default=2,
                         help="head tasks learned side by side, in threads (2)")
     parser.add_argument("--reference", help="rule file to report the rule distance to")
@@ -92,7 +94,7 @@ def main(args: argparse.Namespace) -> int:
 
     result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
                    args.penalty or None, progress, example_seconds=t1 - t0,
-                   workers=args.workers)
+                   workers=args.workers, budget=args.time_budget)
     text = result.program()
     compile_rules(text, sig)  # the output must be a rule file the planner accepts
     directory = os.path.dirname(args.out)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import threading
 import time
 
 import numpy as np
@@ -167,8 +168,13 @@ class LearnResult:
 
 def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
           max_candidates: int = 300, strategy: str = "bb", penalty: int | None = 1,
-          progress=None, example_seconds: float = 0.0, workers: int = 2) -> LearnResult:
+          progress=None, example_seconds: float = 0.0, workers: int = 2,
+          budget: float | None = None) -> LearnResult:
     """Learns every head of the bias from `examples`; `progress(head_result)` per task.
+
+    `budget` (seconds, optional) bounds the whole call: each head, when it starts, gets
+    `time_limit` or its share of what is left (left * workers / heads not started), so easy
+    heads that prove their optimum early leave time to the hard ones.
 
     Head tasks are independent (the paper's assumption), so `workers` threads run them side
     by side: numpy's bit operations and clingo's search release the GIL, so two threads use
@@ -176,11 +182,21 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
     jobs = [(head, with_var) for head, with_var in bias.heads
             if head in examples.tasks and len(examples.tasks[head].weight)]
 
+    t0 = time.perf_counter()
+    lock, started = threading.Lock(), [0]
+
     def one(job):
-        return learn_head(examples, bias, signature, job[0], job[1], time_limit,
+        limit = time_limit
+        if budget is not None:
+            with lock:
+                waiting = len(jobs) - started[0]
+                started[0] += 1
+            left = budget - (time.perf_counter() - t0)
+            # coverage and grounding take about a third of a head's time: keep it aside
+            limit = max(0.1, min(time_limit, 0.67 * left * min(workers, waiting) / waiting))
+        return learn_head(examples, bias, signature, job[0], job[1], limit,
                           max_candidates, strategy, penalty)
 
-    t0 = time.perf_counter()
     if workers > 1 and len(jobs) > 1:
         with concurrent.futures.ThreadPoolExecutor(workers) as pool:
             futures = [pool.submit(one, job) for job in jobs]
