@@ -68,13 +68,31 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
     gain = undisputed - C.popcount_weight(cov.bad[keep] & C.pack(~positive), planes)
     distinct = len(keep)
     pruned = len(keep) > max_candidates
-    if pruned:
-        top = np.lexsort((space.length[keep], -gain))[:max_candidates]
-        keep = np.sort(keep[top])
-    sub = C.Coverage(cov.pos[keep], cov.bad[keep], cov.num_examples)
-    pos, bad = sub.unpack("pos"), sub.unpack("bad")
-    sel = S.select(pos, bad, positive, w, space.length[keep], time_limit=time_limit,
-                   strategy=strategy, penalty=penalty)
+    # Anytime candidate pools: the best candidates by single-rule gain, 100 first (proven in
+    # a blink), then doubled up to max_candidates, each round starting from the last best.
+    # Rank alone is a poor guide (a rule can rank low yet pair well), so a larger pool often
+    # finds a better hypothesis; `considered` is the last pool tried, `optimal` says whether
+    # its optimum was proven (within the head's time limit).
+    ranked = keep[np.lexsort((space.length[keep], -gain))]
+    deadline = time.perf_counter() + time_limit
+    sizes = sorted({min(k, len(ranked)) for k in (100, 200, max_candidates)
+                    if k <= max_candidates} | {min(max_candidates, len(ranked))})
+    sel, best_keep, considered, proven = None, keep[:0], 0, False
+    for k in sizes:
+        left = deadline - time.perf_counter()
+        if sel is not None and left <= 0.05:
+            break
+        pool = np.sort(ranked[:k])
+        sub = C.Coverage(cov.pos[pool], cov.bad[pool], cov.num_examples)
+        pos, bad = sub.unpack("pos"), sub.unpack("bad")
+        start = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best_keep)))
+        trial = S.select(pos, bad, positive, w, space.length[pool], time_limit=max(left, 0.05),
+                         strategy=strategy, penalty=penalty, start=start)
+        sel, best_keep = trial, pool[list(trial.chosen)]
+        considered, proven = k, trial.optimal
+    keep = pool
+    pruned = pruned or considered < distinct
+    sel = dataclasses.replace(sel, optimal=proven)
     t3, c3 = time.perf_counter(), time.process_time()
     chosen = [int(keep[i]) for i in sel.chosen]
     rules = []
@@ -89,7 +107,7 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
         head, tuple(rules), int(w[~covered].sum()), int(w.sum()),
         int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
         space_size(bias, head), distinct,
-        len(keep), sel.optimal, pruned,
+        considered, sel.optimal, pruned,
         # *_cpu: process CPU seconds (all threads: per stage only with workers=1)
         {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2,
          "space_cpu": c1 - c0, "coverage_cpu": c2 - c1, "selection_cpu": c3 - c2})

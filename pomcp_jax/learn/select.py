@@ -223,10 +223,12 @@ def _ground(ctl: clingo.Control, p, b, kind, w, length, need, start, penalty, ma
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
            length: np.ndarray, time_limit: float = 10.0, max_rules: int | None = None,
            strategy: str = "bb", penalty: int | None = None, threads: int = 1,
-           clingo_args: tuple[str, ...] = ()) -> Selection:
+           clingo_args: tuple[str, ...] = (), start: tuple[int, ...] = ()) -> Selection:
     """The optimal hypothesis over candidates (pos/bad bool[R, E], length int[R]) by clingo;
     `chosen` indexes the given candidates. `optimal` is True only when clingo exhausted the
-    search (the optimum is proven); otherwise the best hypothesis found is returned."""
+    search (the optimum is proven); otherwise the best hypothesis found is returned.
+    `start` (indices of the given candidates) is a known hypothesis: clingo starts from the
+    better of it and the greedy one."""
     t0 = time.perf_counter()
     weight = np.asarray(weight, np.int64)
     length = np.asarray(length, np.int64)
@@ -238,7 +240,12 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     sub_len = length[keep]
     if not len(keep):  # no rule can help: the empty hypothesis is optimal
         return Selection((), constant, 0, True, time.perf_counter() - t0, constant)
+    given = [int(i) for i in np.flatnonzero(np.isin(keep, start))]
     start = greedy(p, b, kind, w, sub_len, max_rules, penalty)
+    if (given and (max_rules is None or len(given) <= max_rules)
+          and objective(given, p, b, kind, w, sub_len, penalty)
+          < objective(start, p, b, kind, w, sub_len, penalty)):
+        start = given
     g_pen = objective(start, p, b, kind, w, sub_len)[0] + constant
     need = [1 if penalty is None else -(-int(n) // penalty) for n in sub_len]
     # the start's cost as clingo counts it (constants left out): its first model is no worse
