@@ -67,3 +67,13 @@ def test_flipped_labels_still_recover_the_rules_and_are_the_uncovered_ones(noisy
     assert distance(text, PLANTED[head])[head]["distance"] == 0, text
     assert h.uncovered == flipped[head].sum()
     assert (_missed(examples, bias, head, h) == flipped[head]).all()
+
+
+def test_a_conflict_limit_gives_the_same_result_on_every_run(noisy):
+    examples, _ = noisy
+    sig = signature()
+    bias = load_bias("rules/rocksample.bias", sig)
+    runs = [learn_head(examples, bias, sig, "exit", False, time_limit=60, conflicts=30)
+            for _ in range(2)]
+    assert runs[0].rules == runs[1].rules and runs[0].uncovered == runs[1].uncovered
+    assert runs[0].optimal == runs[1].optimal

@@ -48,6 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="clingo --opt-strategy")
     parser.add_argument("--time-budget", type=float,
                         help="seconds for all heads together (shared out as heads start)")
+    parser.add_argument("--conflict-limit", type=int,
+                        help="clingo conflicts per candidate pool: a load-independent limit "
+                             "(reproducible results; combine with a generous --time-limit)")
     parser.add_argument("--workers", type=int, default=2,
                         help="head tasks learned side by side, in threads (2)")
     parser.add_argument("--reference", help="rule file to report the rule distance to")
@@ -94,7 +97,8 @@ def main(args: argparse.Namespace) -> int:
 
     result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
                    args.penalty or None, progress, example_seconds=t1 - t0,
-                   workers=args.workers, budget=args.time_budget)
+                   workers=args.workers, budget=args.time_budget,
+                   conflicts=args.conflict_limit)
     text = result.program()
     compile_rules(text, sig)  # the output must be a rule file the planner accepts
     directory = os.path.dirname(args.out)

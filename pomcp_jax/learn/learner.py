@@ -1,9 +1,12 @@
 """The learning pipeline: examples -> space -> coverage -> selection -> a rule file.
 
 One task per head predicate (the paper's independence assumption: each action's rules are
-learned apart). Candidates with identical coverage collapse to the shortest; when more than
-`max_candidates` remain, the best by single-rule gain are kept (and the result is then
-"optimal over the kept candidates", said in the report).
+learned apart), run in `workers` threads. Candidates with identical coverage collapse to the
+shortest and candidates that cannot pay for their length are dropped (both exact); clingo
+then sees anytime pools of the best remaining candidates by single-rule gain (100, 200, up
+to `max_candidates`), each warm-started from the last best, so the report says "optimal over
+the K best candidates" or "best found" -- never more than was proven. Limits: `time_limit`
+per head (wall clock), `budget` for all heads, or `conflicts` (load-independent).
 """
 
 from __future__ import annotations
@@ -49,7 +52,11 @@ class HeadResult:
 
 def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
                time_limit: float = 10.0, max_candidates: int = 300,
-               strategy: str = "bb", penalty: int | None = 1) -> HeadResult:
+               strategy: str = "bb", penalty: int | None = 1,
+               conflicts: int | None = None) -> HeadResult:
+    """Learns the rules of one head (see the module docstring). `conflicts` caps clingo's
+    search per pool (`--solve-limit`): unlike the wall-clock `time_limit`, the result then
+    does not depend on the machine's load (for reproducible sweeps)."""
     task = examples.tasks[head]
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
     t0, c0 = time.perf_counter(), time.process_time()
@@ -87,7 +94,8 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
         pos, bad = sub.unpack("pos"), sub.unpack("bad")
         start = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best_keep)))
         trial = S.select(pos, bad, positive, w, space.length[pool], time_limit=max(left, 0.05),
-                         strategy=strategy, penalty=penalty, start=start)
+                         strategy=strategy, penalty=penalty, start=start,
+                         clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
         sel, best_keep = trial, pool[list(trial.chosen)]
         considered, proven = k, trial.optimal
     keep = pool
@@ -187,7 +195,7 @@ class LearnResult:
 def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
           max_candidates: int = 300, strategy: str = "bb", penalty: int | None = 1,
           progress=None, example_seconds: float = 0.0, workers: int = 2,
-          budget: float | None = None) -> LearnResult:
+          budget: float | None = None, conflicts: int | None = None) -> LearnResult:
     """Learns every head of the bias from `examples`; `progress(head_result)` per task.
 
     `budget` (seconds, optional) bounds the whole call: each head, when it starts, gets
@@ -213,7 +221,7 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
             # coverage and grounding take about a third of a head's time: keep it aside
             limit = max(0.1, min(time_limit, 0.67 * left * min(workers, waiting) / waiting))
         return learn_head(examples, bias, signature, job[0], job[1], limit,
-                          max_candidates, strategy, penalty)
+                          max_candidates, strategy, penalty, conflicts)
 
     if workers > 1 and len(jobs) > 1:
         with concurrent.futures.ThreadPoolExecutor(workers) as pool:
