@@ -33,6 +33,15 @@ class LearnedRule:
 
 @dataclasses.dataclass(frozen=True)
 class HeadResult:
+    """One head's learning task. Weights are merged-example weights (= raw examples).
+
+    uncovered/total: example weight not covered / all; space: |S_M|; distinct: candidates
+    left after collapsing identical coverage and dropping those that cannot pay for their
+    length; considered: the candidates of the last pool clingo was given; optimal: clingo
+    proved the optimum over those; pruned: considered < distinct (optimal only over them);
+    seconds: wall (and *_cpu process CPU) seconds per stage.
+    """
+
     head: str
     rules: tuple[LearnedRule, ...]
     uncovered: int
