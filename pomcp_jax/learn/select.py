@@ -143,7 +143,8 @@ def _merge_examples(pos, bad, positive, weight):
     return p[:, keep], b[:, keep], kind[keep], w[keep], constant
 
 
-def useful(pos, bad, positive, weight, length, penalty: int | None = None) -> np.ndarray:
+def useful(pos, bad, positive, weight, length, penalty: int | None = None,
+           max_dominance: int = 2000) -> np.ndarray:
     """bool[R]: candidates that may be in an optimal hypothesis (exact reductions).
 
     Dropped: (1) a candidate whose undisputed gain -- the weight of positive examples it
@@ -151,12 +152,13 @@ def useful(pos, bad, positive, weight, length, penalty: int | None = None) -> np
     length; lexicographic: gain 0): removing it from any hypothesis is no worse; (2) a
     candidate dominated by another (pos superset, bad subset, length <=; ties broken by
     index): swapping it for its dominator is no worse. Dominance is O(R^2 E) in bool
-    matrix products, fine for the few hundred candidates clingo is given."""
+    matrix products, fine for the few hundred candidates clingo is given (skipped above
+    `max_dominance` candidates)."""
     weight = np.asarray(weight, np.int64)
     gain = ((pos & ~bad & positive[None, :]) * weight[None, :]).sum(1)
     ok = gain * penalty >= length if penalty is not None else gain > 0
     idx = np.flatnonzero(ok)
-    if len(idx) < 2:
+    if not 2 <= len(idx) <= max_dominance:
         return ok
     p = pos[idx].astype(np.float32)
     b = bad[idx].astype(np.float32)
