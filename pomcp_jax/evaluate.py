@@ -60,6 +60,7 @@ class Evaluation:
             **_stats("undiscounted_return", undisc),
             "steps_mean": float(r.steps.mean()),
             "steps_total": steps,
+            "discounted_returns": [round(float(x), 6) for x in disc],
             "depletions": int(r.depletions.sum()),
             "compile_s": self.compile_s,
             "run_s": self.run_s,
