@@ -46,25 +46,27 @@ def noisy():
     return planted_examples("\n".join(PLANTED.values()), HEADS, 1000, seed=5, flip=0.03)
 
 
-@pytest.mark.parametrize("head", list(PLANTED))
-def test_planted_rules_are_recovered_at_distance_zero(clean, head):
-    examples, _ = clean
+def _learn_planted(examples, head):
+    """Learns `head` and checks it is the planted rule (distance 0); returns (result, bias)."""
     sig = signature()
     bias = load_bias("rules/rocksample.bias", sig)
     h = learn_head(examples, bias, sig, head, HEADS[head], time_limit=20)
     text = "\n".join(r.text for r in h.rules)
     assert distance(text, PLANTED[head])[head]["distance"] == 0, text
+    return h, bias
+
+
+@pytest.mark.parametrize("head", list(PLANTED))
+def test_planted_rules_are_recovered_at_distance_zero(clean, head):
+    examples, _ = clean
+    h, _ = _learn_planted(examples, head)
     assert h.uncovered == 0 and h.optimal
 
 
 @pytest.mark.parametrize("head", list(PLANTED))
 def test_flipped_labels_still_recover_the_rules_and_are_the_uncovered_ones(noisy, head):
     examples, flipped = noisy
-    sig = signature()
-    bias = load_bias("rules/rocksample.bias", sig)
-    h = learn_head(examples, bias, sig, head, HEADS[head], time_limit=20)
-    text = "\n".join(r.text for r in h.rules)
-    assert distance(text, PLANTED[head])[head]["distance"] == 0, text
+    h, bias = _learn_planted(examples, head)
     assert h.uncovered == flipped[head].sum()
     assert (_missed(examples, bias, head, h) == flipped[head]).all()
 
