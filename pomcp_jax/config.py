@@ -74,8 +74,8 @@ class PlannerConfig:
       rollout_knowledge: "pure", "legal" or "preferred" (uniform over that set).
       exploration: the UCB constant c; None means the domain's reward range.
       prior_count: N(ha) given to each suggested action of a new node.
-      prior_value: V(ha) given to it; None means c for rules (the paper) and 1 for preferred
-        (Silver's code).
+      prior_value: V(ha) given to it; None means c (the paper's choice for rules; the classic
+        code used 1 for preferred actions, which measured far worse here).
       rules: the rule prior (required for tree_knowledge="rules").
       max_depth: simulation horizon (tree + rollout steps); None means domain.max_steps.
       record_features: keep the root features of every real step in the episode record.
@@ -115,9 +115,11 @@ class PlannerConfig:
         if self.exploration is not None and self.exploration < 0:
             raise ValueError(f"exploration constant must be >= 0, got {self.exploration}")
         c = domain.reward_range if self.exploration is None else self.exploration
-        prior_value = self.prior_value
-        if prior_value is None:
-            prior_value = 1.0 if self.tree_knowledge == "preferred" else c
+        # Default V(ha) = c for every prior: optimistic, as the paper sets it for rules. The
+        # classic code's V = 1 for preferred actions sits far below RockSample's returns
+        # (~10-20) and made the preferred tree prior worse than none: classic-7x8 at 2^10,
+        # 16 paired episodes: V = 1 3.75 vs V = c 15.51 (legal 10.91).
+        prior_value = c if self.prior_value is None else self.prior_value
         return dataclasses.replace(
             self,
             num_particles=self.num_particles or self.num_simulations,

@@ -269,9 +269,9 @@ def test_prior_counts_and_values_start_suggested_actions_only():
     assert sorted(others.tolist()) == [0.0] * 7 + [1.0]
 
 
-def test_preferred_knowledge_uses_the_classic_prior_value_of_one():
+def test_priors_default_to_n_10_and_v_c():
     config = PlannerConfig(num_simulations=10, tree_knowledge="preferred").validate(ROCKS)
-    assert config.prior_value == 1.0 and config.prior_count == 10.0
+    assert config.prior_value == ROCKS.reward_range and config.prior_count == 10.0
     rules = PlannerConfig(tree_knowledge="rules", rules=RulePrior(lambda f: f)).validate(ROCKS)
     assert rules.prior_value == ROCKS.reward_range
 

@@ -48,7 +48,7 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--prior-count", type=float, default=10.0,
                    help="N(ha) of suggested actions (10)")
     g.add_argument("--prior-value", type=float,
-                   help="V(ha) of suggested actions (default: c for rules, 1 for preferred)")
+                   help="V(ha) of suggested actions (default: c, the UCB constant)")
     g.add_argument("--exploration", type=float, help="UCB constant c (default: reward range)")
     g.add_argument("--max-depth", type=int, help="simulation horizon (default: domain's)")
 
