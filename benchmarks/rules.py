@@ -3,6 +3,13 @@
 Times one root search of RockSample paper-12x4 (legal tree and rollout knowledge, the
 paper's rules as prior) side by side in one process, alternating the variants so that
 machine noise hits them alike, and reports best-of-N times and the ratios to plain POMCP.
+
+A prior changes the tree it guides (at 2^15 the paper's rules make descents deeper, and a
+descent step costs more than a rollout step), so "compiled" mixes the cost of the rules with
+the cost of a different search. "unapplied" computes every node's summary, features and mask
+exactly as "compiled" does but discards the mask at run time: the same tree as plain POMCP,
+so its ratio is the cost of the rules machinery alone. The mean descent length (tree edges
+per simulation) is printed beside each variant.
 Run: `python benchmarks/rules.py [--sims 12 15] [--clingo-sims 10 12] [--repeats 5]`.
 """
 
@@ -13,6 +20,7 @@ import time
 from pathlib import Path
 
 import jax
+import numpy as np
 from _timing import paper_12x4, root_search_fn
 
 from pomcp_jax import rng
@@ -23,11 +31,28 @@ RULES = str(Path(__file__).resolve().parent.parent / "rules" / "rocksample_paper
 
 
 def variant(domain, sims: int, name: str) -> PlannerConfig:
-    """"plain" (legal knowledge) or the paper's rules through the `name` engine."""
+    """"plain" (legal knowledge), "unapplied", or the paper's rules through engine `name`."""
     if name == "plain":
         return PlannerConfig(num_simulations=sims)
-    prior = RulePrior.from_file(RULES, domain.signature, domain.num_actions, name)
+    engine = "compiled" if name == "unapplied" else name
+    prior = RulePrior.from_file(RULES, domain.signature, domain.num_actions, engine)
+    if name == "unapplied":
+        # False at run time (no more than 100 % of the rocks are sampled), so XLA cannot
+        # fold the mask away.
+        rules = prior.fn
+        prior = RulePrior(lambda f: rules(f) & (f["num_sampled"] > 100), "unapplied")
     return PlannerConfig(num_simulations=sims, tree_knowledge="rules", rules=prior)
+
+
+def descent_length(tree) -> float:
+    """Tree edges per simulation: sum over nodes of N(h) * depth(h), over the root's N(h)."""
+    children = np.asarray(tree.children)
+    depth = np.zeros(children.shape[0], np.int64)
+    for node in range(int(tree.num_nodes)):  # a child's index is above its parent's
+        kids = children[node][children[node] >= 0]
+        depth[kids] = depth[node] + 1
+    visits = np.asarray(tree.node_visits)
+    return float((visits * depth).sum() / visits[0])
 
 
 def clingo_us_per_call(domain, calls: int = 2000) -> float:
@@ -50,10 +75,10 @@ def main() -> None:
     print(f"clingo engine, direct calls on random contexts: "
           f"{clingo_us_per_call(domain):.0f} us per call")
     print(f"{'sims':>6} {'variant':>9} {'compile s':>9} {'best s':>8} {'sims/s':>10} "
-          f"{'vs plain':>8}")
+          f"{'vs plain':>8} {'descent':>7}")
     for log2 in sorted(set(args.sims) | set(args.clingo_sims)):
         sims = 2 ** log2
-        names = (["plain"] + (["compiled"] if log2 in args.sims else [])
+        names = (["plain"] + (["unapplied", "compiled"] if log2 in args.sims else [])
                  + (["clingo"] if log2 in args.clingo_sims else []))
         fns = {}
         for name in names:
@@ -66,9 +91,10 @@ def main() -> None:
                 t0 = time.perf_counter()
                 jax.block_until_ready(compiled(rng.key(1)))
                 best[name] = min(best[name], time.perf_counter() - t0)
-        for name, (_, compile_s) in fns.items():
+        for name, (compiled, compile_s) in fns.items():
             print(f"{sims:>6} {name:>9} {compile_s:>9.2f} {best[name]:>8.3f} "
-                  f"{sims / best[name]:>10,.0f} {best[name] / best['plain']:>7.2f}x")
+                  f"{sims / best[name]:>10,.0f} {best[name] / best['plain']:>7.2f}x "
+                  f"{descent_length(compiled(rng.key(1))):>7.2f}")
 
 
 if __name__ == "__main__":

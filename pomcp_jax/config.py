@@ -129,8 +129,10 @@ class PlannerConfig:
         )
 
     @property
-    def needs_summary_in_tree(self) -> bool:
-        return self.tree_knowledge in ("preferred", "rules")
+    def needs_node_summaries(self) -> bool:
+        """Whether a search keeps a belief summary per node (for priors or rollouts)."""
+        return (self.tree_knowledge in ("preferred", "rules")
+                or self.rollout_knowledge == "preferred")
 
     def describe(self) -> dict:
         """A JSON-ready view (the rules function by name)."""

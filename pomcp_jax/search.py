@@ -2,9 +2,9 @@
 
 Each simulation samples a particle, descends the tree by UCB1 until it leaves it (a new
 (action, observation) edge, a terminal step or the depth horizon), adds one node, rolls out
-with the rollout knowledge, and backs the discounted return up the path. A belief summary
-(`Domain.update_summary`) travels with the simulated state so that every new node can compute
-its features and prior without a particle set of its own.
+with the rollout knowledge, and backs the discounted return up the path. When the knowledge
+needs beliefs below the root, every node keeps its belief summary (`Domain.update_summary` of
+its parent's), so a new node computes its features and prior without a particle set of its own.
 """
 
 from __future__ import annotations
@@ -21,9 +21,11 @@ from pomcp_jax.tree import UNVISITED, Tree, add_root, backup, empty_tree, expand
 
 @chex.dataclass(frozen=True)
 class _Descent:
-    tree: Tree  # carried unchanged: a closed-over tree would be copied every simulation
+    # Both carried unchanged: closed over, XLA would copy them every simulation.
+    tree: Tree
+    summaries: Summary | None  # leading axis N: the belief summary of each node
     state: State
-    summary: Summary
+    parent_state: State  # the state the last edge was taken from
     node: jax.Array  # the node whose edge was taken last
     action: jax.Array
     obs: jax.Array
@@ -50,20 +52,29 @@ def search(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instan
     Returns:
       The tree (capacity num_simulations + 1), root at node 0.
     """
-    tree = empty_tree(config.num_simulations + 1, domain.num_actions, domain.num_observations)
+    capacity = config.num_simulations + 1
+    tree = empty_tree(capacity, domain.num_actions, domain.num_observations)
     root_prior = prior.suggested_actions(domain, config, root_state, root_summary, instance)
     tree = add_root(tree, root_prior, config.prior_count, config.prior_value)
+    summaries = None
+    if config.needs_node_summaries:
+        summaries = jax.tree_util.tree_map(
+            lambda x: jnp.zeros((capacity,) + x.shape, x.dtype).at[0].set(x), root_summary)
 
-    def one(i, tree):
-        return simulate(rng.fold_in(key, i), tree, domain, config, instance, particles,
-                        root_summary)
+    def one(i, carry):
+        return simulate(rng.fold_in(key, i), *carry, domain, config, instance, particles)
 
-    return jax.lax.fori_loop(0, config.num_simulations, one, tree)
+    return jax.lax.fori_loop(0, config.num_simulations, one, (tree, summaries))[0]
 
 
-def simulate(key: rng.Key, tree: Tree, domain: Domain, config: PlannerConfig,
-             instance: Instance, particles: State, root_summary: Summary) -> Tree:
-    """One simulation: descend, expand one node, roll out, back up. Unbatched tree."""
+def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain,
+             config: PlannerConfig, instance: Instance, particles: State
+             ) -> tuple[Tree, Summary | None]:
+    """One simulation: descend, expand one node, roll out, back up. Unbatched tree.
+
+    `summaries` (leading axis = tree capacity) holds each node's belief summary, or is None
+    when neither the tree nor the rollout knowledge needs one.
+    """
     k_pick, k_tree, k_roll = rng.split(key, 3)
     num_particles = jax.tree_util.tree_leaves(particles)[0].shape[0]
     pick = rng.randint(k_pick, 0, num_particles)
@@ -71,7 +82,7 @@ def simulate(key: rng.Key, tree: Tree, domain: Domain, config: PlannerConfig,
     depth_limit = config.max_depth
     zero = jnp.zeros((), jnp.int32)
     start = _Descent(
-        tree=tree, state=state, summary=root_summary, node=zero, action=zero, obs=zero, child=zero,
+        tree=tree, summaries=summaries, state=state, parent_state=state, node=zero, action=zero, obs=zero, child=zero,
         done=jnp.zeros((), bool), depth=zero,
         nodes=jnp.zeros((depth_limit,), jnp.int32),
         actions=jnp.zeros((depth_limit,), jnp.int32),
@@ -87,31 +98,53 @@ def simulate(key: rng.Key, tree: Tree, domain: Domain, config: PlannerConfig,
         allowed = prior.allowed_actions(domain, config.tree_knowledge, d.state, instance)
         action = ucb_action(k_select, d.tree, node, allowed, config.exploration)
         state, obs, reward, done = domain.step(k_step, d.state, action, instance)
-        summary = d.summary
-        if config.needs_summary_in_tree:
-            summary = domain.update_summary(d.summary, d.state, action, obs, instance)
         return _Descent(
-            tree=d.tree, state=state, summary=summary, node=node, action=action, obs=obs,
+            tree=d.tree, summaries=d.summaries, state=state, parent_state=d.state, node=node, action=action, obs=obs,
             child=d.tree.children[node, action, obs], done=done, depth=d.depth + 1,
             nodes=d.nodes.at[d.depth].set(node), actions=d.actions.at[d.depth].set(action),
             rewards=d.rewards.at[d.depth].set(reward),
         )
 
     leaf = jax.lax.while_loop(descending, descend, start)
-    tree = leaf.tree
+    tree, summaries, summary = leaf.tree, leaf.summaries, None
     is_new = leaf.child == UNVISITED
-    leaf_prior = prior.suggested_actions(domain, config, leaf.state, leaf.summary, instance)
+    if summaries is not None:
+        summaries, summary = _add_summary(domain, instance, leaf, is_new)
+    leaf_prior = prior.suggested_actions(domain, config, leaf.state, summary, instance)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, config.prior_count,
                   config.prior_value, is_new)
-    leaf_return = rollout(k_roll, domain, config, instance, leaf.state, leaf.summary,
-                          leaf.depth, leaf.done | ~is_new)
-    return backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
+    leaf_return = rollout(k_roll, domain, config, instance, leaf.state, summary, leaf.depth,
+                          leaf.done | ~is_new)
+    tree = backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
                   domain.discount)
+    return tree, summaries
+
+
+def _add_summary(domain: Domain, instance: Instance, leaf: _Descent, is_new: jax.Array
+                 ) -> tuple[Summary, Summary]:
+    """(summaries with the new node's row written when `is_new`, the leaf's summary).
+
+    The new row is its parent's summary updated by the last edge. The leaf's summary is read
+    back from the written table rather than taken from the update: then nothing reads the
+    old table after the write, and XLA writes the row in place instead of copying the table
+    every simulation (measured: the copy, or updating a summary at every descent step,
+    made the rule prior cost 1.4x plain POMCP).
+    """
+    row = leaf.tree.num_nodes  # the row `expand` fills
+    parent = jax.tree_util.tree_map(lambda t: t[leaf.node], leaf.summaries)
+    new = domain.update_summary(parent, leaf.parent_state, leaf.action, leaf.obs, instance)
+    summaries = jax.tree_util.tree_map(
+        lambda t, x: t.at[row].set(jnp.where(is_new, x, t[row])), leaf.summaries, new)
+    return summaries, jax.tree_util.tree_map(lambda t: t[row], summaries)
 
 
 def rollout(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance,
-            state: State, summary: Summary, depth: jax.Array, skip: jax.Array) -> jax.Array:
-    """Discounted return of a rollout from `state` at `depth` to the horizon (0 if skip)."""
+            state: State, summary: Summary | None, depth: jax.Array, skip: jax.Array
+            ) -> jax.Array:
+    """Discounted return of a rollout from `state` at `depth` to the horizon (0 if skip).
+
+    `summary` is the belief summary at `state` (None unless the rollout knowledge needs it).
+    """
     track_summary = config.rollout_knowledge == "preferred"
 
     def running(c):

@@ -47,6 +47,7 @@ import tomllib
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from pomcp_jax import shipped
 from pomcp_jax.progress import Progress
 
 KINDS = ("evaluate", "learn")
@@ -359,9 +360,12 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
 
 
 def _find_file(path: str, source: str) -> str:
-    """`path` as given (relative to the working directory), else relative to the config."""
+    """`path` as given (relative to the working directory), else a shipped file, else
+    relative to the config."""
     if os.path.exists(path):
         return path
+    if os.path.exists(shipped.find(path)):
+        return shipped.find(path)
     beside = os.path.join(os.path.dirname(source), path)
     if source and os.path.exists(beside):
         return beside

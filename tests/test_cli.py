@@ -54,3 +54,12 @@ def test_impossible_options_are_one_line_errors(argv, message, capsys):
     err = capsys.readouterr().err.strip()
     assert message in err
     assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_shipped_rule_files_resolve_from_any_directory(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    argv = ["verify", "rules/battery_paper.lp", "--domain", "battery", "--random", "20"]
+    assert cli.main(argv) == 0
+    assert "disagreements: 0" in capsys.readouterr().out
+    assert cli.main(["verify", "rules/missing.lp", "--domain", "battery"]) == 2
+    assert "rules/missing.lp: cannot read rule file" in capsys.readouterr().err

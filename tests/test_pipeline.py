@@ -52,7 +52,7 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
         bonus = cell.settings["knowledge"] != "legal"
         returns = [float(i + bonus) for i in range(n)]
         return {"n": n, "discounted_returns": returns, "undiscounted_returns": returns,
-                "steps": [1] * n}
+                "steps": [1] * n, "compile_s": 2.0, "run_s": 3.0, "sims_per_s": 12345.0}
 
     real_cli = sweeps.cli
 
@@ -71,7 +71,8 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
     for name in ("learned.lp", "verify.txt", "results.csv", "plot.png", "report.md"):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
-    assert "disagreements: 0" in report and "| total |" in report
+    assert "disagreements: 0" in report
+    assert "| 512 | legal | 2.0 | 3.0 | 12,345 |" in report and "; total " in report
     assert "+1.00" in report  # the paired difference of the fake returns
 
 

@@ -254,6 +254,38 @@ def test_rule_prior_sits_exactly_where_the_mask_says():
     assert (real >= 0).all() and np.allclose(real, np.round(real))
 
 
+def test_every_node_prior_follows_the_exact_belief_along_its_path():
+    # The same guess-dependent mask, checked at every node of the tree: replaying each
+    # root-to-node path (moves and samples are deterministic in the observable state; the
+    # summary takes the edge's observation) must give exactly the node's prior.
+    def mask(features):
+        return jnp.concatenate([jnp.array([False, True, False, False, False]),
+                                features["guess"] <= 50])
+
+    config = _rules_config(mask, num_particles=300)
+    tree = _root_search(ROCKS, config)
+    key = rng.key(0)
+    instance = ROCKS.sample_instance(key)
+    root = ROCKS.sample_state(rng.fold_in(key, 1), instance)
+    step, update = jax.jit(ROCKS.step), jax.jit(ROCKS.update_summary)
+    suggested = jax.jit(lambda summary, state: mask(ROCKS.features(summary, state, instance))
+                        & ROCKS.legal_actions(state, instance))
+    children, prior = np.asarray(tree.children), np.asarray(tree.prior_mask)
+    frontier, checked = [(0, root, ROCKS.initial_summary(instance))], 0
+    while frontier:
+        node, state, summary = frontier.pop()
+        for action, obs in zip(*np.nonzero(children[node] != UNVISITED)):
+            child = int(children[node, action, obs])
+            next_state = step(rng.key(1), state, jnp.int32(action), instance)[0]
+            next_summary = update(summary, state, jnp.int32(action), jnp.int32(obs), instance)
+            if not bool(next_state.done):
+                assert prior[child].tolist() == np.asarray(
+                    suggested(next_summary, next_state)).tolist(), (node, action, obs)
+                checked += 1
+            frontier.append((child, next_state, next_summary))
+    assert checked > 200 and (prior[1:int(tree.num_nodes), 5:].sum(axis=1) == 3).any()
+
+
 def test_prior_counts_and_values_start_suggested_actions_only():
     def mask(features):
         return jnp.array([True] + [False] * 8)

@@ -22,6 +22,8 @@ import re
 import clingo
 import clingo.ast as A
 
+from pomcp_jax import shipped
+
 
 class AspError(ValueError):
     """A rule file outside the supported fragment: `file:line: what is wrong`."""
@@ -240,8 +242,8 @@ _UNSUPPORTED_STATEMENTS = {
 
 
 def parse_file(path: str | os.PathLike) -> Program:
-    """Parse a rule file (see `parse_text`)."""
-    path = os.fspath(path)
+    """Parse a rule file (see `parse_text`); `rules/...` also resolves to a shipped file."""
+    path = shipped.find(os.fspath(path))
     try:
         with open(path, encoding="utf-8") as handle:
             text = handle.read()

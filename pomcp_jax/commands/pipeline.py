@@ -118,11 +118,11 @@ def main(args: argparse.Namespace) -> int:
     table = plot.table(rows, "sims", "legal")
     figure = stages.run("plot", plot.draw, results, os.path.join(out, "plot.png"))
     total = time.perf_counter() - t0
-    text = _report(args.domain, sweep, traces, rules, report, table, figure, stages, total)
+    timings = _timings(rows, stages, total)
+    text = _report(args.domain, sweep, traces, rules, report, table, timings, figure)
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write(text)
-    print(table)
-    print(f"\n{out}/report.md, {figure}; {total:.1f} s in all")
+    print(f"{table}\n\n{timings}\n\n{out}/report.md, {figure}")
     return 0
 
 
@@ -132,10 +132,21 @@ def _evaluate(sweeps, sweep, results: str, workers: int) -> str:
     return f"({report.ran} cells run, {report.skipped} reused)"
 
 
-def _report(domain, sweep, traces, rules, verify, table, figure, stages, total) -> str:
+def _timings(rows: list[dict], stages: Stages, total: float) -> str:
+    """Markdown: compile and run seconds per evaluated cell, then the stages' wall times."""
+    lines = ["| sims | knowledge | compile s | run s | simulations/s |", "|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["knowledge"], int(r["sims"]))):
+        compile_s, run_s, rate = (float(r.get(k) or "nan")
+                                  for k in ("compile_s", "run_s", "sims_per_s"))
+        lines.append(f"| {r['sims']} | {r['knowledge']} | {compile_s:.1f} | {run_s:.1f} | "
+                     f"{rate:,.0f} |")
+    stage_times = ", ".join(f"{name} {seconds:.1f} s" for name, seconds, _ in stages.times)
+    return "\n".join(lines) + f"\n\nWall time: {stage_times}; total {total:.1f} s."
+
+
+def _report(domain, sweep, traces, rules, verify, table, timings, figure) -> str:
     with open(rules) as f:
         learned = f.read().strip()
-    times = "\n".join(f"| {name} | {seconds:.1f} |" for name, seconds, _ in stages.times)
     recipe = sweep.rules["learned"].recipe
     return f"""# pipeline: {domain}
 
@@ -162,10 +173,7 @@ knowledge setting (paired).
 {verify.strip()}
 ```
 
-## Wall time
+## Timings
 
-| stage | seconds |
-|---|---|
-{times}
-| total | {total:.1f} |
+{timings}
 """

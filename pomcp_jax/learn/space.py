@@ -33,6 +33,8 @@ import re
 
 import numpy as np
 
+from pomcp_jax import shipped
+
 OPS = (">=", "<=", "range", "bool", "not", "index>=", "index<=")
 
 
@@ -159,7 +161,7 @@ def parse_bias(text: str, signature, source: str = "<bias>", maxbody: int | None
 
 
 def load_bias(path: str | os.PathLike, signature, maxbody: int | None = None) -> Bias:
-    path = os.fspath(path)
+    path = shipped.find(os.fspath(path))
     if not os.path.exists(path):
         raise ValueError(f"bias file {path} does not exist")
     with open(path) as f:
