@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import ClassVar
 
 import chex
@@ -15,6 +16,7 @@ import domains
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import run_episode, run_episodes, sample_instances
+from pomcp_jax.evaluate import evaluate, worker_pool
 from pomcp_jax.search import search
 from pomcp_jax.tree import (
     UNVISITED,
@@ -403,3 +405,15 @@ def test_battery_episode_reaches_the_goal_with_legal_knowledge():
     out = run_episodes(key, battery, sample_instances(battery, key, jnp.arange(2)),
                        PlannerConfig(num_simulations=256))
     assert bool(jnp.all(out.discounted_return > 80))
+
+
+def test_worker_processes_give_the_episodes_of_one_process_each_on_one_core():
+    config = PlannerConfig(num_simulations=64)
+    one = evaluate(TIGER, config, seed=3, episodes=4, batch=1, workers=1)
+    two = evaluate(TIGER, config, seed=3, episodes=4, batch=1, workers=2)
+    np.testing.assert_array_equal(one.results.discounted_return,
+                                  two.results.discounted_return)
+    if hasattr(os, "sched_getaffinity"):
+        pool = worker_pool(2)
+        cores = [pool.submit(os.sched_getaffinity, 0).result() for _ in range(4)]
+        assert all(len(c) == 1 for c in cores)
