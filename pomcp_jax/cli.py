@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -44,5 +45,23 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> int:
+    """The `pomcp-jax` executable: `main` with JAX's persistent compilation cache on.
+
+    Worker processes, sweep cells and repeated runs compile the same programs; from the cache
+    a compile becomes a load. The cache is $JAX_COMPILATION_CACHE_DIR if set, else
+    ~/.cache/pomcp-jax/xla; POMCP_JAX_NO_CACHE=1 compiles everything afresh. (`main`, which
+    the tests call, leaves JAX's configuration alone.)
+    """
+    if os.environ.get("POMCP_JAX_NO_CACHE") != "1":
+        import jax
+
+        cache = os.environ.setdefault(  # the environment carries it to worker processes
+            "JAX_COMPILATION_CACHE_DIR",
+            os.path.join(os.path.expanduser("~"), ".cache", "pomcp-jax", "xla"))
+        jax.config.update("jax_compilation_cache_dir", cache)
+    return main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

@@ -63,3 +63,17 @@ def test_shipped_rule_files_resolve_from_any_directory(tmp_path, monkeypatch, ca
     assert "disagreements: 0" in capsys.readouterr().out
     assert cli.main(["verify", "rules/missing.lp", "--domain", "battery"]) == 2
     assert "rules/missing.lp: cannot read rule file" in capsys.readouterr().err
+
+
+def test_the_executable_turns_the_compilation_cache_on(tmp_path, monkeypatch, capsys):
+    import jax
+
+    before = jax.config.jax_compilation_cache_dir
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr("sys.argv", ["pomcp-jax", "domains"])
+    try:
+        assert cli.entry() == 0
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path)
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)
+    assert "rocksample:" in capsys.readouterr().out
