@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import resource
 import time
 
@@ -11,6 +12,20 @@ import domains
 from pomcp_jax import rng
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.search import search
+
+
+def pin_to_one_core(enabled: bool = True) -> str:
+    """Pins this process to one core, as `evaluate`'s worker processes are, before JAX starts.
+
+    Unpinned, XLA spreads a search's loop bodies over every core of the machine, which costs
+    more than it gains (see pomcp_jax.evaluate._pin_worker); pinned, a figure is per core.
+    Returns a description for the benchmark's header.
+    """
+    if not enabled or not hasattr(os, "sched_setaffinity"):
+        return f"unpinned ({os.cpu_count()} cores)"
+    core = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {core})
+    return f"pinned to core {core}"
 
 
 def root_search_fn(domain, config: PlannerConfig, seed: int = 0):

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
-from _timing import paper_12x4, root_search_fn
+from _timing import paper_12x4, pin_to_one_core, root_search_fn
 
 from pomcp_jax import rng
 from pomcp_jax.asp import ClingoEngine, random_contexts
@@ -70,7 +70,10 @@ def main() -> None:
     parser.add_argument("--sims", type=int, nargs="+", default=[12, 15])
     parser.add_argument("--clingo-sims", type=int, nargs="+", default=[10, 12])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--unpinned", action="store_true",
+                        help="use every core (default: pinned to one, as the workers are)")
     args = parser.parse_args()
+    print(pin_to_one_core(not args.unpinned))
     domain = paper_12x4()
     print(f"clingo engine, direct calls on random contexts: "
           f"{clingo_us_per_call(domain):.0f} us per call")

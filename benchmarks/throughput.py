@@ -14,7 +14,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
-from _timing import compile_and_best, paper_12x4, peak_rss_mib, root_search_fn
+from _timing import compile_and_best, paper_12x4, peak_rss_mib, pin_to_one_core, root_search_fn
 
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig
@@ -62,11 +62,14 @@ def main() -> None:
     parser.add_argument("--sims", type=int, nargs="+", default=[10, 12, 15],
                         help="log2 of the simulation counts (10 12 15)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--unpinned", action="store_true",
+                        help="use every core (default: pinned to one, as the workers are)")
     parser.add_argument("--batch-up-to", type=int, default=12,
                         help="largest log2 sims for the 64-search batches (12; 15 takes long)")
     args = parser.parse_args()
+    cores = pin_to_one_core(not args.unpinned)
     domain = paper_12x4()
-    print(f"backend {jax.default_backend()}, devices {len(jax.devices())}, "
+    print(f"backend {jax.default_backend()}, devices {len(jax.devices())}, {cores}, "
           f"domain paper-12x4, legal knowledge, best of {args.repeats}")
     print(f"{'sims':>6} {'compile s':>9} {'1 search sims/s':>16} {'64 lanes=1':>11} "
           f"{'64 lanes=64':>12} {'tree MiB':>9} {'update ms':>10} {'peak RSS MiB':>12}")

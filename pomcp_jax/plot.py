@@ -96,11 +96,16 @@ def _series_key(row: dict, x: str, splits: list[str]) -> str:
     return ", ".join(parts) or "all"
 
 
+def ci95_half_width(std: float, n: int) -> float:
+    """Half the width of the normal-approximation 95 % CI of a mean; NaN for n < 2."""
+    return Z95 * std / math.sqrt(n) if n > 1 else float("nan")
+
+
 def _summarise(x: float, samples: np.ndarray, ci: bool, scale: float = 1.0) -> Point:
     n = samples.shape[0]
     mean = float(samples.mean()) * scale
     std = float(samples.std(ddof=1)) * abs(scale) if n > 1 else 0.0
-    half = Z95 * std / math.sqrt(n) if ci else std
+    half = ci95_half_width(std, n) if ci else std
     return Point(x=x, center=mean, low=mean - half, high=mean + half, n=n, std=std)
 
 
@@ -195,11 +200,11 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
              "(95 % CI) |"), "|---|---|---|---|---|---|"]
     for series in return_series(rows, x):
         for p in series.points:
-            half = Z95 * p.std / math.sqrt(p.n) if p.n > 1 else 0.0
+            half = ci95_half_width(p.std, p.n)
             diff = ""
             if (series.label, p.x) in pairs:
                 d = pairs[(series.label, p.x)][0]
-                dh = Z95 * d.std(ddof=1) / math.sqrt(d.size) if d.size > 1 else 0.0
+                dh = ci95_half_width(d.std(ddof=1) if d.size > 1 else 0.0, d.size)
                 diff = f"{d.mean():+.2f} ({d.mean() - dh:+.2f}, {d.mean() + dh:+.2f})"
             lines.append(f"| {_fmt_x(p.x)} | {series.label} | {p.n} | {p.center:.2f} ± "
                          f"{p.std:.2f} | ({p.center - half:.2f}, {p.center + half:.2f}) | "

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 
 import numpy as np
 
@@ -14,6 +13,7 @@ from pomcp_jax.commands._common import (
     rule_prior,
     write_json,
 )
+from pomcp_jax.plot import ci95_half_width
 
 HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior "
         "(defaults: paper-12x4, the paper's rules, 1024 simulations, 10 episodes)")
@@ -69,8 +69,8 @@ def format_comparison(runs: dict) -> str:
                      f"{s['sims_per_s']:>10,.0f}")
     (a_name, a), (b_name, b) = list(runs.items())[-2:]
     diff = b.results.discounted_return - a.results.discounted_return
-    se = diff.std(ddof=1) / math.sqrt(len(diff)) if len(diff) > 1 else float("nan")
+    half = ci95_half_width(diff.std(ddof=1) if len(diff) > 1 else 0.0, len(diff))
     lines.append(f"paired difference {b_name} - {a_name}: {np.mean(diff):+.2f} "
-                 f"(95% CI {np.mean(diff) - 1.96 * se:+.2f} .. {np.mean(diff) + 1.96 * se:+.2f},"
+                 f"(95% CI {np.mean(diff) - half:+.2f} .. {np.mean(diff) + half:+.2f},"
                  f" n={len(diff)})")
     return "\n".join(lines)
