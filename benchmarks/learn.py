@@ -60,8 +60,8 @@ def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int
 def show(r: dict) -> None:
     s = r["stages"]
     proven = sum(h["optimal"] for h in r["heads"].values())
-    print(f"workers {r['workers']} budget {r['budget']}: examples {r['examples_raw']} -> {r['examples_merged']} "
-          f"merged; non-covered {r['uncovered_pct']:.1f} %; optimal proven "
+    print(f"workers {r['workers']} budget {r['budget']}: examples {r['examples_raw']} -> "
+          f"{r['examples_merged']} merged; non-covered {r['uncovered_pct']:.1f} %; optimal proven "
           f"{proven}/{len(r['heads'])} heads"
           + (f"; distance {r['distance']}" if "distance" in r else ""))
     print(f"  total {r['total_s']:.2f} s wall / {r['total_cpu']:.2f} s CPU; examples "

@@ -113,7 +113,8 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
             recorded = {k: recorded[k].at[t].set(root[k]) for k in recorded}
             states = jax.tree_util.tree_map(lambda buf, x: buf.at[t].set(x), states, state)
         return {
-            "t": t + 1, "state": next_state, "particles": particles, "summary": next_summary, "done": done,
+            "t": t + 1, "state": next_state, "particles": particles, "summary": next_summary,
+            "done": done,
             "discounted": c["discounted"] + c["weight"] * reward,
             "undiscounted": c["undiscounted"] + reward,
             "weight": c["weight"] * domain.discount,

@@ -28,7 +28,8 @@ LOG2_AXES = ("sims", "particles")
 NOT_SERIES = ("cell", "sweep", "seed", "rules", "rules_id", "fingerprint", "fixed", "traces",
               "first_episode")
 LABELS = {"sims": "simulations per step (= particles)", "particles": "particles",
-          "size": "grid size N", "length": "path length L", "fraction": "fraction of the training examples used",
+          "size": "grid size N", "length": "path length L",
+          "fraction": "fraction of the training examples used",
           "discounted_return": "discounted return", "growth": "growth of discounted return (%)",
           "uncovered_pct": "non-covered examples (%)",
           "distance": "rule distance to full-data rules"}

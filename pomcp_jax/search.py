@@ -82,8 +82,8 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     depth_limit = config.max_depth
     zero = jnp.zeros((), jnp.int32)
     start = _Descent(
-        tree=tree, summaries=summaries, state=state, parent_state=state, node=zero, action=zero, obs=zero, child=zero,
-        done=jnp.zeros((), bool), depth=zero,
+        tree=tree, summaries=summaries, state=state, parent_state=state, node=zero,
+        action=zero, obs=zero, child=zero, done=jnp.zeros((), bool), depth=zero,
         nodes=jnp.zeros((depth_limit,), jnp.int32),
         actions=jnp.zeros((depth_limit,), jnp.int32),
         rewards=jnp.zeros((depth_limit,), jnp.float32),
@@ -99,8 +99,9 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
         action = ucb_action(k_select, d.tree, node, allowed, config.exploration)
         state, obs, reward, done = domain.step(k_step, d.state, action, instance)
         return _Descent(
-            tree=d.tree, summaries=d.summaries, state=state, parent_state=d.state, node=node, action=action, obs=obs,
-            child=d.tree.children[node, action, obs], done=done, depth=d.depth + 1,
+            tree=d.tree, summaries=d.summaries, state=state, parent_state=d.state, node=node,
+            action=action, obs=obs, child=d.tree.children[node, action, obs], done=done,
+            depth=d.depth + 1,
             nodes=d.nodes.at[d.depth].set(node), actions=d.actions.at[d.depth].set(action),
             rewards=d.rewards.at[d.depth].set(reward),
         )

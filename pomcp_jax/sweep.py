@@ -297,8 +297,8 @@ def from_dict(raw: dict, quick: bool = False, source: str = "") -> Sweep:
             raise ValueError(f"{axis!r} is both a grid axis and a fixed setting")
         fixed.pop(axis, None)
     rules = _rulesets(raw.get("rules", {}), source)
-    sweep = Sweep(name=name, kind=kind, domain=domain, fixed=normalized(fixed), grid=grid, rules=rules,
-                  traces=traces, learn=learn, plot=plot,
+    sweep = Sweep(name=name, kind=kind, domain=domain, fixed=normalized(fixed), grid=grid,
+                  rules=rules, traces=traces, learn=learn, plot=plot,
                   description=head.get("description", ""), figure=head.get("figure", ""),
                   source=source)
     _check_values(sweep)

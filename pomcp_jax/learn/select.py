@@ -2,10 +2,10 @@
 
 Objective: by default ILASP's, one sum `penalty * (weight of uncovered examples) + length`
 (penalty 1: a rule must pay for its length in examples, so noise does not buy rules);
-with `penalty=None`, lexicographic: first the uncovered weight, then the length. Before clingo sees the task, examples
-with identical coverage over the candidates are merged, and examples no candidate can change
-(a positive example no candidate derives, a counterexample no candidate violates) are left
-out as constants. The encoding (written ground into clingo's backend, see `_ground`):
+with `penalty=None`, lexicographic: first the uncovered weight, then the length. Before
+clingo sees the task, examples with identical coverage over the candidates are merged, and
+examples no candidate can change (a positive example no candidate derives, a counterexample
+no candidate violates) are left out as constants. The encoding (written ground into clingo's backend, see `_ground`):
 
     { in(R) : cand(R) }.
     viol(E) :- in(R), bad(R,E).
