@@ -5,7 +5,8 @@ Objective: by default ILASP's, one sum `penalty * (weight of uncovered examples)
 with `penalty=None`, lexicographic: first the uncovered weight, then the length. Before
 clingo sees the task, examples with identical coverage over the candidates are merged, and
 examples no candidate can change (a positive example no candidate derives, a counterexample
-no candidate violates) are left out as constants. The encoding (written ground into clingo's backend, see `_ground`):
+no candidate violates) are left out as constants. The encoding (written ground into clingo's
+backend, see `_ground`):
 
     { in(R) : cand(R) }.
     viol(E) :- in(R), bad(R,E).
