@@ -10,7 +10,7 @@ the cost of a different search. "unapplied" computes every node's summary, featu
 exactly as "compiled" does but discards the mask at run time: the same tree as plain POMCP,
 so its ratio is the cost of the rules machinery alone. The mean descent length (tree edges
 per simulation) is printed beside each variant.
-Run: `python benchmarks/rules.py [--sims 12 15] [--clingo-sims 10 12] [--repeats 5]`.
+Run: `python benchmarks/rules.py [--sims 12 15] [--clingo-sims 10 12] [--repeats 7]`.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sims", type=int, nargs="+", default=[12, 15])
     parser.add_argument("--clingo-sims", type=int, nargs="+", default=[10, 12])
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--unpinned", action="store_true",
                         help="use every core (default: pinned to one, as the workers are)")
     args = parser.parse_args()
@@ -89,7 +89,7 @@ def main() -> None:
             t0 = time.perf_counter()
             fns[name] = (fn.lower(rng.key(1)).compile(), time.perf_counter() - t0)
         best = {name: float("inf") for name in fns}
-        for _ in range(args.repeats if sims < 2**14 else max(2, args.repeats // 2)):
+        for _ in range(args.repeats):
             for name, (compiled, _) in fns.items():
                 t0 = time.perf_counter()
                 jax.block_until_ready(compiled(rng.key(1)))
