@@ -141,6 +141,8 @@ def _run_batch(domain: Domain, config: PlannerConfig, lanes: int, seed_key: rng.
         key, instance = args
         return run_episode(key, domain, config, instance)
 
+    if lanes == 1:  # a plain scan: `batch_size=1` would still trace the episode under vmap
+        return jax.lax.map(one, (keys, instances))
     return jax.lax.map(one, (keys, instances), batch_size=lanes)
 
 

@@ -15,7 +15,7 @@ import pytest
 import domains
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig, RulePrior
-from pomcp_jax.episode import run_episode, run_episodes, sample_instances
+from pomcp_jax.episode import episode_runner, run_episode, run_episodes, sample_instances
 from pomcp_jax.evaluate import evaluate, worker_pool
 from pomcp_jax.search import search
 from pomcp_jax.tree import (
@@ -372,6 +372,11 @@ def test_episodes_are_deterministic_per_seed_and_independent_of_batching():
     np.testing.assert_array_equal(a.actions, b.actions)
     np.testing.assert_array_equal(a.actions[2:], c.actions)
     np.testing.assert_array_equal(a.discounted_return[2:], c.discounted_return)
+    # Vmapped lanes (the accelerator path) play the same episodes as the CPU's plain scan.
+    config = config.validate(ROCKS)
+    for lanes in (1, 2):
+        d = episode_runner(ROCKS, config, lanes)(key, indices.astype(jnp.int32), instances)
+        np.testing.assert_array_equal(a.actions, d.actions)
 
 
 def test_episode_bookkeeping_is_consistent():
