@@ -103,8 +103,8 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
         rounded up to a multiple of the device count.
       workers: processes to spread the chunks over, each pinned to one core. On CPU, XLA
         runs one executable on one thread even with several host devices, so processes are
-        how a run uses every core (measured on 2 cores at 2^12 simulations: 99k
-        simulations/s with 2 workers, 49k in one unpinned process).
+        how a run uses every core (measured on 2 cores at 2^12 simulations: 156k
+        simulations/s with 2 workers, 82k with one pinned, 67k in one unpinned process).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -184,7 +184,7 @@ def _pin_worker(started, cores: list[int]) -> None:
     XLA sizes its CPU thread pool from the process's cores and runs the independent parts
     of a loop body on it; for a search loop the hand-offs cost more than they gain. Pinned,
     each worker runs its episodes on one core without contention (measured on 2 cores: one
-    search 80k simulations/s pinned vs 61k unpinned, and 2 workers twice 1 worker).
+    search 80k simulations/s pinned vs 61k unpinned).
     """
     with started.get_lock():
         index = started.value
