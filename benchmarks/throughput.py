@@ -37,6 +37,8 @@ def batched_search_fn(domain, config, lanes: int, batch: int = 64):
                       domain.initial_summary(instance)).num_nodes
 
     keys = jax.vmap(rng.fold_in, in_axes=(None, 0))(key, jnp.arange(batch))
+    if lanes == 1:  # as the CPU episode runner does: a plain map, no size-1 vmap
+        return jax.jit(lambda: jax.lax.map(one, (keys, instances)))
     return jax.jit(lambda: jax.lax.map(one, (keys, instances), batch_size=lanes))
 
 

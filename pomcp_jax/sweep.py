@@ -66,9 +66,14 @@ RUN_DEFAULTS = {"episodes": 50, "first_episode": 0, "seed": 0, "batch": None}
 TRACE_KEYS = ("sims", "episodes", "seed", "knowledge", "domain")
 TRACE_DEFAULTS = {"sims": 32768, "episodes": 1000, "seed": 1000, "knowledge": "legal",
                   "domain": None}
-LEARN_KEYS = ("select", "fraction", "seed", "max_body", "time_limit", "bias", "extra")
+LEARN_KEYS = ("select", "fraction", "seed", "max_body", "conflict_limit", "time_limit", "bias",
+              "extra")
+# A sweep learns under a conflict limit with a generous time limit, so its rules (and every
+# row that uses them) are the same on any machine under any load: under the learner's
+# default wall-clock limit, a loaded machine proved fewer heads optimal and learned other
+# rules from the same examples (measured on the rocksample quick presets).
 LEARN_DEFAULTS = {"select": "above_mean", "fraction": 1.0, "seed": 0, "max_body": None,
-                  "time_limit": None, "bias": None, "extra": []}
+                  "conflict_limit": 20000, "time_limit": 300.0, "bias": None, "extra": []}
 SELECTIONS = ("above_mean", "below_mean", "all")
 PLOT_KEYS = ("x", "y", "baseline", "title", "log2", "xlabel", "ylabel")
 BASIC_KNOWLEDGE = ("pure", "legal", "preferred")
@@ -766,7 +771,7 @@ def learn_argv(domain: str, options: dict, traces: str, learn: dict, out: str) -
         argv += ["--select", learn["select"].replace("_", "-")]
     if learn.get("fraction") not in (None, 1, 1.0):
         argv += ["--fraction", str(learn["fraction"]), "--seed", str(learn.get("seed", 0))]
-    for key in ("max_body", "time_limit", "bias"):
+    for key in ("max_body", "conflict_limit", "time_limit", "bias"):
         if learn.get(key) is not None:
             argv += ["--" + key.replace("_", "-"), str(learn[key])]
     return argv + [str(a) for a in learn.get("extra", [])]

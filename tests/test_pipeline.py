@@ -27,7 +27,11 @@ def test_the_embedded_configs_are_valid_paired_sweeps(domain, quick):
     assert {c.settings["knowledge"] for c in cells} == {"legal", "rules:learned",
                                                           "rules:paper"}
     assert len({(c.settings["seed"], c.settings["first_episode"]) for c in cells}) == 1
-    assert sweep.rules["learned"].recipe["learn"]["select"] == "above_mean"
+    learn = sweep.rules["learned"].recipe["learn"]
+    assert learn["select"] == "above_mean"
+    # A load-independent limit, so the learned rules are the same on any machine.
+    argv = sweeps.learn_argv(domain, {}, "t.npz", learn, "out.lp")
+    assert argv[argv.index("--conflict-limit") + 1] == "20000"
 
 
 def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
