@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import os
+import textwrap
 
 import numpy as np
 
@@ -267,6 +268,8 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
             ax.set_xscale("log", base=2)
             ticks = sorted({p.x for s in series for p in s.points})
             ax.set_xticks(ticks, [f"$2^{{{round(math.log2(t))}}}$" for t in ticks])
+        elif all(float(p.x).is_integer() for s in series for p in s.points):
+            ax.set_xticks(sorted({p.x for s in series for p in s.points}))  # grid sizes
         ax.set_xlabel(spec.get("xlabel") or LABELS.get(x, x))
         ax.set_ylabel(f"{spec.get('ylabel') or ylabel} ({band})")
         ax.grid(True, alpha=0.3)
@@ -274,8 +277,9 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
             ax.legend(title="knowledge" if kind != "learn" else None, fontsize="small")
     ns = sorted({p.n for ax_series in [series] for s in ax_series for p in s.points})
     n_text = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}..{ns[-1]}"
-    fig.suptitle(f"{title or spec.get('title') or meta.get('figure') or meta.get('name', '')}"
-                 f"  ({n_text} per point)", fontsize="medium")
+    heading = title or spec.get("title") or meta.get("figure") or meta.get("name", "")
+    width = 75 * len(panels)  # characters that fit the figure's width, so nothing is cut off
+    fig.suptitle(textwrap.fill(f"{heading}  ({n_text} per point)", width), fontsize="medium")
     fig.tight_layout()
     directory = os.path.dirname(out)
     if directory:
