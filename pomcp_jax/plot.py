@@ -264,12 +264,12 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
             lo, hi = np.array([p.low for p in s.points]), np.array([p.high for p in s.points])
             line, = ax.plot(xs, c, marker="o", label=s.label)
             ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18)
+        ticks = sorted({p.x for s in series for p in s.points})
         if x in LOG2_AXES or spec.get("log2"):
             ax.set_xscale("log", base=2)
-            ticks = sorted({p.x for s in series for p in s.points})
             ax.set_xticks(ticks, [f"$2^{{{round(math.log2(t))}}}$" for t in ticks])
-        elif all(float(p.x).is_integer() for s in series for p in s.points):
-            ax.set_xticks(sorted({p.x for s in series for p in s.points}))  # grid sizes
+        elif all(float(t).is_integer() for t in ticks):
+            ax.set_xticks(ticks)  # grid sizes, path lengths
         ax.set_xlabel(spec.get("xlabel") or LABELS.get(x, x))
         ax.set_ylabel(f"{spec.get('ylabel') or ylabel} ({band})")
         ax.grid(True, alpha=0.3)

@@ -367,10 +367,9 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
 def _find_file(path: str, source: str) -> str:
     """`path` as given (relative to the working directory), else a shipped file, else
     relative to the config."""
-    if os.path.exists(path):
-        return path
-    if os.path.exists(shipped.find(path)):
-        return shipped.find(path)
+    found = shipped.find(path)  # `path` itself when it exists
+    if os.path.exists(found):
+        return found
     beside = os.path.join(os.path.dirname(source), path)
     if source and os.path.exists(beside):
         return beside
