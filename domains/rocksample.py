@@ -29,7 +29,6 @@ from pomcp_jax.domain import ActionAtom, Predicate, Signature
 
 NONE, GOOD, BAD = 0, 1, 2
 NORTH, EAST, SOUTH, WEST, SAMPLE, CHECK = 0, 1, 2, 3, 4, 5
-_MOVES = ((0, 1), (1, 0), (0, -1), (-1, 0))  # (dx, dy) of north, east, south, west
 
 # name -> (N, rock cells (x, y), start (x, y), H)
 LAYOUTS: dict[str, tuple[int, tuple[tuple[int, int], ...], tuple[int, int], float]] = {
@@ -208,14 +207,35 @@ class RockSample:
 
     # ---- helpers ----------------------------------------------------------------------------
 
+    # The helpers used inside simulations avoid reductions and gathers over the tiny rock and
+    # coordinate axes: XLA:CPU starts a new kernel at each one, and in a rollout step those
+    # kernel launches cost more than the arithmetic (written out: rollouts 1.7x faster).
+
     def _eta(self, pos: jax.Array, rock_pos: jax.Array) -> jax.Array:
         """Sensor accuracy float32[...] for agent pos int32[2] and rock cells int32[..., 2]."""
-        d = jnp.sqrt(jnp.sum(jnp.square((rock_pos - pos).astype(jnp.float32)), axis=-1))
+        dx, dy = rock_pos[..., 0] - pos[0], rock_pos[..., 1] - pos[1]
+        d = jnp.sqrt((dx * dx + dy * dy).astype(jnp.float32))
         return 0.5 * (1.0 + jnp.exp2(-d / self.half_efficiency))
 
     def _here(self, pos: jax.Array, instance: RockInstance) -> jax.Array:
         """bool[M]: which rock lies on cell pos int32[2] (at most one)."""
-        return jnp.all(instance.rock_pos == pos, axis=-1)
+        return (instance.rock_pos[:, 0] == pos[0]) & (instance.rock_pos[:, 1] == pos[1])
+
+    def _here_bits(self, pos: jax.Array, instance: RockInstance) -> jax.Array:
+        """`_here` packed (uint32[], bit i = rock i), as a chain of scalar operations."""
+        here = jnp.uint32(0)
+        for i in range(self.num_rocks):
+            on = (instance.rock_pos[i, 0] == pos[0]) & (instance.rock_pos[i, 1] == pos[1])
+            here = here | jnp.where(on, jnp.uint32(1 << i), jnp.uint32(0))
+        return here
+
+    def _rock_cell(self, rock: jax.Array, instance: RockInstance) -> jax.Array:
+        """`instance.rock_pos[rock]` (int32[2]) for rock int32[] in [0, M), as selects."""
+        x, y = jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32)
+        for i in range(self.num_rocks):
+            x = jnp.where(rock == i, instance.rock_pos[i, 0], x)
+            y = jnp.where(rock == i, instance.rock_pos[i, 1], y)
+        return jnp.stack([x, y])
 
     # ---- scenario and initial belief ---------------------------------------------------------
 
@@ -263,25 +283,28 @@ class RockSample:
         is_sample = action == SAMPLE
         is_check = action >= CHECK
 
-        target = state.pos + jnp.asarray(_MOVES, jnp.int32)[jnp.clip(action, 0, 3)]
-        inside = jnp.all((target >= 0) & (target < n))
-        exits = is_move & (action == EAST) & (state.pos[0] == n - 1)
+        x, y = state.pos[0], state.pos[1]
+        tx = x + jnp.where(action == EAST, 1, jnp.where(action == WEST, -1, 0))
+        ty = y + jnp.where(action == NORTH, 1, jnp.where(action == SOUTH, -1, 0))
+        inside = (tx >= 0) & (tx < n) & (ty >= 0) & (ty < n)
+        exits = is_move & (action == EAST) & (x == n - 1)
         move_reward = jnp.where(inside, 0.0, jnp.where(exits, 10.0, -100.0))
 
-        here = _pack(self._here(state.pos, instance))
+        here = self._here_bits(state.pos, instance)
         fresh = (here & ~state.sampled) != 0
         good = (here & state.valuable) != 0
         sample_reward = jnp.where(fresh, jnp.where(good, 10.0, -10.0), -100.0)
 
         rock = jnp.clip(action - CHECK, 0, m - 1)
-        eta = self._eta(state.pos, instance.rock_pos[rock])
+        eta = self._eta(state.pos, self._rock_cell(rock, instance))
         correct = rng.uniform(key) < eta
         truth = ((state.valuable >> rock.astype(jnp.uint32)) & 1) != 0
         check_obs = jnp.where(truth == correct, GOOD, BAD)
 
         sampling = live & is_sample
+        moved = live & is_move & inside
         next_state = RockState(
-            pos=jnp.where(live & is_move & inside, target, state.pos),
+            pos=jnp.stack([jnp.where(moved, tx, x), jnp.where(moved, ty, y)]),
             valuable=jnp.where(sampling, state.valuable & ~here, state.valuable),
             sampled=jnp.where(sampling, state.sampled | here, state.sampled),
             done=state.done | (live & exits))
@@ -294,7 +317,7 @@ class RockSample:
                        instance: RockInstance) -> jax.Array:
         """P(obs | next state `state`, action): float32[]. Moves and sample observe none."""
         rock = jnp.clip(jnp.asarray(action, jnp.int32) - CHECK, 0, self.num_rocks - 1)
-        eta = self._eta(state.pos, instance.rock_pos[rock])
+        eta = self._eta(state.pos, self._rock_cell(rock, instance))
         truth = jnp.where(((state.valuable >> rock.astype(jnp.uint32)) & 1) != 0, GOOD, BAD)
         check = jnp.where(obs == truth, eta, jnp.where(obs == NONE, 0.0, 1.0 - eta))
         plain = jnp.where(obs == NONE, 1.0, 0.0)
@@ -306,10 +329,9 @@ class RockSample:
         """bool[A]: moves that stay on the grid, east always (it exits from the last column),
         sample on an unsampled rock, checks of unsampled rocks."""
         x, y = state.pos[0], state.pos[1]
-        unsampled = ~_bits(state.sampled, self.num_rocks)
-        moves = jnp.stack([y < self.size - 1, jnp.bool_(True), y > 0, x > 0])
-        sample = jnp.any(self._here(state.pos, instance) & unsampled)
-        return jnp.concatenate([moves, sample[None], unsampled])
+        sample = (self._here_bits(state.pos, instance) & ~state.sampled) != 0
+        checks = [(state.sampled >> i) & 1 == 0 for i in range(self.num_rocks)]
+        return jnp.stack([y < self.size - 1, jnp.bool_(True), y > 0, x > 0, sample, *checks])
 
     def preferred_actions(self, state: RockState, summary: RockSummary,
                           instance: RockInstance) -> jax.Array:

@@ -93,9 +93,18 @@ def randint(key: Key, minval: jax.Array | int, maxval: jax.Array | int,
 def choice(key: Key, mask: jax.Array) -> jax.Array:
     """A uniformly random index among the True entries of `bool[A]`.
 
-    One draw picks the k-th True entry (cheaper inside rollouts than a draw per entry).
-    Returns `int32[]`; index 0 when the mask is all False (callers guarantee it is not).
+    One draw picks the k-th True entry (cheaper inside rollouts than a draw per entry),
+    found by a chain of scalar operations over the (small, static) axis rather than cumsum
+    and argmax: XLA:CPU starts a new kernel at each reduction, which inside the simulation
+    loops costs more than the arithmetic. Returns `int32[]`; index 0 when the mask is all
+    False (callers guarantee it is not).
     """
-    counts = jnp.cumsum(mask.astype(jnp.int32))
-    k = jnp.floor(uniform(key) * counts[-1].astype(jnp.float32)).astype(jnp.int32)
-    return jnp.argmax(counts > k).astype(jnp.int32)
+    flags = [mask[i].astype(jnp.int32) for i in range(mask.shape[0])]
+    total = sum(flags)
+    # k = -1 when nothing is True, so that the count below stays 0
+    k = jnp.floor(uniform(key) * total.astype(jnp.float32)).astype(jnp.int32) - (total == 0)
+    index, count = 0, 0
+    for flag in flags[:-1]:  # index = the number of entries whose inclusive count is <= k
+        count = count + flag
+        index = index + (count <= k).astype(jnp.int32)
+    return jnp.asarray(index, jnp.int32)

@@ -8,6 +8,8 @@ single, unbatched tree; vmap them for a batch of searches.
 
 from __future__ import annotations
 
+import functools
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -108,12 +110,14 @@ def ucb_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
 
     Score `V(ha) + c * sqrt(ln(N(h) + 1) / N(ha))`, +inf for N(ha) = 0. Returns int32[].
     """
-    n = tree.visits[node]
     log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
-    bonus = exploration * jnp.sqrt(log_n / jnp.maximum(n, 1e-9))
-    score = jnp.where(n > 0, q_values(tree, node) + bonus, jnp.inf)
-    score = jnp.where(allowed, score, -jnp.inf)
-    return rng.choice(key, allowed & (score == score.max()))
+    q, n = q_values(tree, node), tree.visits[node]
+    # one scalar per action rather than a vector: see `_max`
+    score = [jnp.where(allowed[a], jnp.where(
+        n[a] > 0, q[a] + exploration * jnp.sqrt(log_n / jnp.maximum(n[a], 1e-9)), jnp.inf),
+        -jnp.inf) for a in range(n.shape[0])]
+    best = functools.reduce(jnp.maximum, score)
+    return rng.choice(key, jnp.stack([allowed[a] & (s == best) for a, s in enumerate(score)]))
 
 
 def best_action(key: rng.Key, tree: Tree, allowed: jax.Array) -> jax.Array:
@@ -125,15 +129,22 @@ def best_action(key: rng.Key, tree: Tree, allowed: jax.Array) -> jax.Array:
     visited = allowed & (tree.visits[0] > 0)
     candidates = jnp.where(visited.any(), visited, allowed)
     value = jnp.where(candidates, q_values(tree, 0), -jnp.inf)
-    return rng.choice(key, candidates & (value == value.max()))
+    return rng.choice(key, candidates & (value == _max(value)))
+
+
+def _max(x: jax.Array) -> jax.Array:
+    """max of a small static vector as a chain of scalar maxima: inside the simulation loop,
+    a reduction is a kernel of its own and splits the UCB step into many (see rng.choice)."""
+    return functools.reduce(jnp.maximum, [x[i] for i in range(x.shape[0])])
 
 
 def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,
            length: jax.Array, leaf_return: jax.Array, discount: float) -> Tree:
     """Adds one simulation's discounted returns to the edges of its path.
 
-    Vectorized over the path as scatter-adds, which XLA performs in place (a loop over
-    edges, or a read-modify-write of means, made it copy the edge arrays every simulation).
+    A loop over the `length` used edges, each adding in place (a scatter over all D entries,
+    and the returns of all D, cost 4-5x more at the paths of a 2^12 search; sums rather
+    than means keep each update an add, which XLA does without copying the edge arrays).
 
     Args:
       nodes, actions: int32[D] the path's (node, action) pairs; entries >= length are unused.
@@ -141,29 +152,50 @@ def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,
       length: int32[] number of path edges.
       leaf_return: float32[] the discounted return of the rollout after the last edge.
     """
-    depth = jnp.arange(nodes.shape[0])
-    on_path = depth < length
-    returns = discounted_returns(jnp.where(on_path, rewards, 0.0), length, leaf_return,
-                                 discount)
-    # Unused entries scatter out of bounds and are dropped.
-    rows = jnp.where(on_path, nodes, tree.visits.shape[0])
-    return tree.replace(
-        visits=tree.visits.at[rows, actions].add(1.0, mode="drop"),
-        return_sum=tree.return_sum.at[rows, actions].add(returns, mode="drop"),
-        node_visits=tree.node_visits.at[rows].add(1, mode="drop"),
-    )
+    tails = _discounted_tails(rewards, length, discount)
+
+    def add(d, t: Tree) -> Tree:
+        node, action = nodes[d], actions[d]
+        g = _return_at(tails, d, length, leaf_return, discount)
+        return t.replace(visits=t.visits.at[node, action].add(1.0),
+                         return_sum=t.return_sum.at[node, action].add(g),
+                         node_visits=t.node_visits.at[node].add(1))
+
+    return jax.lax.fori_loop(0, length, add, tree)
 
 
 def discounted_returns(rewards: jax.Array, length: jax.Array, leaf_return: jax.Array,
                        discount: float) -> jax.Array:
     """G[d] = sum_{k >= d} discount^(k-d) rewards[k] + discount^(length-d) leaf_return.
 
-    `rewards`: float32[D], zero from `length` on. Returns float32[D] (entries >= length are
-    meaningless). Computed as a reverse cumulative sum of discounted rewards, exact for the
-    horizons used here (discount^D stays far from float32 underflow).
+    `rewards`: float32[D]; entries from `length` on are ignored. Returns float32[D] (entries
+    >= length are meaningless): the values `backup` adds, computed the same way.
     """
-    depth = jnp.arange(rewards.shape[0], dtype=jnp.float32)
-    scale = jnp.float32(discount) ** depth
-    tail = jnp.cumsum((rewards * scale)[::-1])[::-1]
-    leaf = leaf_return * jnp.float32(discount) ** (length.astype(jnp.float32) - depth)
-    return tail / scale + leaf
+    tails = _discounted_tails(rewards, length, discount)
+    depths = jnp.arange(rewards.shape[0])
+    return jax.vmap(lambda d: _return_at(tails, d, length, leaf_return, discount))(depths)
+
+
+def _discounted_tails(rewards: jax.Array, length: jax.Array, discount: float) -> jax.Array:
+    """float32[D]: sum_{k >= d, k < length} discount^k rewards[k], a reverse cumulative sum
+    (exact enough for the horizons used here: discount^D stays far from float32 underflow)."""
+    depth = jnp.arange(rewards.shape[0])
+    scaled = jnp.where(depth < length, rewards, 0.0) * _powers(rewards.shape[0], discount)
+    return jnp.cumsum(scaled[::-1])[::-1]
+
+
+def _return_at(tails: jax.Array, d: jax.Array, length: jax.Array, leaf_return: jax.Array,
+               discount: float) -> jax.Array:
+    """G[d] (float32[]) from the tails of `_discounted_tails`.
+
+    The product by the constant reciprocal, and the order of the terms, are what XLA made of
+    the earlier form over the whole path: kept so that searches give the same bits as then.
+    """
+    gamma = jnp.float32(discount)
+    leaf = leaf_return * gamma ** (length.astype(jnp.float32) - d.astype(jnp.float32))
+    return leaf + tails[d] * (1.0 / _powers(tails.shape[0], discount))[d]
+
+
+def _powers(n: int, discount: float) -> jax.Array:
+    """float32[n]: discount^d (a constant after compilation)."""
+    return jnp.float32(discount) ** jnp.arange(n, dtype=jnp.float32)
