@@ -152,16 +152,40 @@ def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,
       length: int32[] number of path edges.
       leaf_return: float32[] the discounted return of the rollout after the last edge.
     """
-    tails = _discounted_tails(rewards, length, discount)
+    @jax.custom_batching.custom_vmap
+    def add_path(tree, nodes, actions, rewards, length, leaf_return):
+        tails = _discounted_tails(rewards, length, discount)
 
-    def add(d, t: Tree) -> Tree:
-        node, action = nodes[d], actions[d]
-        g = _return_at(tails, d, length, leaf_return, discount)
-        return t.replace(visits=t.visits.at[node, action].add(1.0),
-                         return_sum=t.return_sum.at[node, action].add(g),
-                         node_visits=t.node_visits.at[node].add(1))
+        def add(d, t: Tree) -> Tree:
+            node, action = nodes[d], actions[d]
+            g = _return_at(tails, d, length, leaf_return, discount)
+            return t.replace(visits=t.visits.at[node, action].add(1.0),
+                             return_sum=t.return_sum.at[node, action].add(g),
+                             node_visits=t.node_visits.at[node].add(1))
 
-    return jax.lax.fori_loop(0, length, add, tree)
+        return jax.lax.fori_loop(0, length, add, tree)
+
+    # Batched, a loop whose length differs per lane would rewrite every lane's whole tree at
+    # each step; a scatter over all D entries (the unused ones dropped) stays in place.
+    @add_path.def_vmap
+    def add_paths(axis_size, in_batched, *args):
+        in_axes = [jax.tree_util.tree_map(lambda b: 0 if b else None, b) for b in in_batched]
+        out = jax.vmap(_scatter_path(discount), in_axes=in_axes)(*args)
+        return out, jax.tree_util.tree_map(lambda _: True, out)
+
+    return add_path(tree, nodes, actions, rewards, length, leaf_return)
+
+
+def _scatter_path(discount: float):
+    """`backup` as one scatter-add per array over all D path entries (for batched trees)."""
+    def add(tree: Tree, nodes, actions, rewards, length, leaf_return) -> Tree:
+        returns = discounted_returns(rewards, length, leaf_return, discount)
+        rows = jnp.where(jnp.arange(nodes.shape[0]) < length, nodes, tree.visits.shape[0])
+        return tree.replace(
+            visits=tree.visits.at[rows, actions].add(1.0, mode="drop"),
+            return_sum=tree.return_sum.at[rows, actions].add(returns, mode="drop"),
+            node_visits=tree.node_visits.at[rows].add(1, mode="drop"))
+    return add
 
 
 def discounted_returns(rewards: jax.Array, length: jax.Array, leaf_return: jax.Array,

@@ -215,6 +215,26 @@ def test_backup_adds_returns_to_exactly_the_path_edges():
     np.testing.assert_array_equal(np.asarray(tree.node_visits[:2]), [1, 1])
 
 
+def test_batched_backup_adds_what_the_unbatched_loop_adds():
+    # vmapped, backup is a scatter over every path entry rather than a loop over the used ones
+    trees = [add_root(empty_tree(6, 3, 2), jnp.zeros(3, bool), 0.0, 0.0) for _ in range(3)]
+    trees = [expand(t, 0, a, 1, jnp.zeros(3, bool), 0.0, 0.0, jnp.bool_(True))
+             for a, t in enumerate(trees)]
+    nodes = jnp.array([[0, 1, 0, 0], [0, 1, 0, 0], [0, 0, 0, 0]])
+    actions = jnp.array([[0, 2, 1, 1], [1, 0, 0, 0], [2, 0, 0, 0]])
+    rewards = jnp.array([[1.0, -2.0, 5.0, 5.0], [0.5, 3.0, 0.0, 0.0], [7.0, 0.0, 0.0, 0.0]])
+    lengths, leaves = jnp.array([2, 2, 1]), jnp.array([4.0, -1.0, 0.25])
+    stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)
+    batched = jax.vmap(lambda *a: backup(*a, 0.95))(stacked, nodes, actions, rewards, lengths,
+                                                    leaves)
+    for i, tree in enumerate(trees):
+        one = backup(tree, nodes[i], actions[i], rewards[i], lengths[i], leaves[i], 0.95)
+        for field in ("visits", "return_sum", "node_visits"):
+            np.testing.assert_array_equal(np.asarray(getattr(batched, field)[i]),
+                                          np.asarray(getattr(one, field)))
+        assert float(one.visits.sum()) == int(lengths[i])
+
+
 def test_expand_without_do_changes_nothing_visible():
     tree = add_root(empty_tree(3, 2, 2), jnp.zeros(2, bool), 0.0, 0.0)
     same = expand(tree, 0, 1, 1, jnp.ones(2, bool), 10.0, 20.0, jnp.bool_(False))
