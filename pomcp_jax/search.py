@@ -83,17 +83,12 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     depth_limit = config.max_depth
     zero = jnp.zeros((), jnp.int32)
 
-    # Each loop step derives the keys of the next one: they depend on the depth only, so the
-    # hash chain runs beside the step instead of in front of it (rollouts 1.5x faster).
-    def edge_keys(depth):
-        return rng.split(rng.fold_in(k_tree, depth))
-
     start = _Descent(
         tree=tree, summaries=summaries, state=state, parent_state=state, node=zero,
         action=zero, obs=zero, child=zero, done=jnp.zeros((), bool), depth=zero,
         nodes=jnp.zeros((depth_limit,), jnp.int32),
         actions=jnp.zeros((depth_limit,), jnp.int32),
-        rewards=jnp.zeros((depth_limit,), jnp.float32), keys=edge_keys(zero),
+        rewards=jnp.zeros((depth_limit,), jnp.float32), keys=_step_keys(k_tree, zero),
     )
 
     def descending(d: _Descent) -> jax.Array:
@@ -109,7 +104,7 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
             action=action, obs=obs, child=d.tree.children[node, action, obs], done=done,
             depth=d.depth + 1,
             nodes=d.nodes.at[d.depth].set(node), actions=d.actions.at[d.depth].set(action),
-            rewards=d.rewards.at[d.depth].set(reward), keys=edge_keys(d.depth + 1),
+            rewards=d.rewards.at[d.depth].set(reward), keys=_step_keys(k_tree, d.depth + 1),
         )
 
     leaf = jax.lax.while_loop(descending, descend, start)
@@ -125,6 +120,16 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     tree = backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
                   domain.discount)
     return tree, summaries
+
+
+def _step_keys(key: rng.Key, depth: jax.Array) -> jax.Array:
+    """uint32[2, 2]: the (choice, transition) keys of the step at `depth`.
+
+    The descent and the rollout derive them one step ahead and carry them: they depend on
+    the depth only, so the hash chain runs beside the current step instead of in front of
+    it (rollouts 1.5x faster).
+    """
+    return rng.split(rng.fold_in(key, depth))
 
 
 def _add_summary(domain: Domain, instance: Instance, leaf: _Descent, is_new: jax.Array
@@ -154,9 +159,6 @@ def rollout(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Insta
     """
     track_summary = config.rollout_knowledge == "preferred"
 
-    def step_keys(depth):  # (action, step) keys; carried one step ahead as in `simulate`
-        return rng.split(rng.fold_in(key, depth))
-
     def running(c):
         _, _, depth, done, _, _, _ = c
         return ~done & (depth < config.max_depth)
@@ -170,8 +172,8 @@ def rollout(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Insta
         if track_summary:
             summary = domain.update_summary(summary, state, action, obs, instance)
         return (next_state, summary, depth + 1, done, ret + weight * reward,
-                weight * domain.discount, step_keys(depth + 1))
+                weight * domain.discount, _step_keys(key, depth + 1))
 
     init = (state, summary, depth, skip, jnp.zeros((), jnp.float32),
-            jnp.ones((), jnp.float32), step_keys(depth))
+            jnp.ones((), jnp.float32), _step_keys(key, depth))
     return jax.lax.while_loop(running, step, init)[4]

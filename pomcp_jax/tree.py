@@ -112,7 +112,8 @@ def ucb_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
     """
     log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
     q, n = q_values(tree, node), tree.visits[node]
-    # one scalar per action rather than a vector: see `_max`
+    # One scalar per action, ties included: as vectors (`allowed & (score == _max(score))`)
+    # XLA builds `allowed` as an array of one-element kernels, and a search ran 2.6x slower.
     score = [jnp.where(allowed[a], jnp.where(
         n[a] > 0, q[a] + exploration * jnp.sqrt(log_n / jnp.maximum(n[a], 1e-9)), jnp.inf),
         -jnp.inf) for a in range(n.shape[0])]
