@@ -39,8 +39,14 @@ def variant(domain, sims: int, name: str) -> PlannerConfig:
     if name == "unapplied":
         # False at run time (no more than 100 % of the rocks are sampled), so XLA cannot
         # fold the mask away.
+        # Elementwise over the actions, like `prior.suggested_actions`, so that XLA fuses it
+        # as it fuses the applied mask.
         rules = prior.fn
-        prior = RulePrior(lambda f: rules(f) & (f["num_sampled"] > 100), "unapplied")
+
+        def unapplied(f):
+            mask, off = rules(f), f["num_sampled"] > 100
+            return jax.numpy.stack([mask[a] & off for a in range(domain.num_actions)])
+        prior = RulePrior(unapplied, "unapplied")
     return PlannerConfig(num_simulations=sims, tree_knowledge="rules", rules=prior)
 
 

@@ -18,6 +18,7 @@ which is on the west column (x = 0); hence M <= N*N - 1.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import ClassVar
 
 import chex
@@ -425,26 +426,37 @@ class RockSample:
         rocks only (all ties hold; all False when every rock is sampled).
         """
         m = self.num_rocks
-        sampled = _bits(state.sampled, m)
-        unsampled = ~sampled
+        # Per rock as scalars, reductions as chains: inside the search this runs at every
+        # new node, and XLA:CPU ends a kernel at each reduction (`_max` in tree.py says why).
+        sampled = [(state.sampled >> i) & 1 == 1 for i in range(m)]
+        p = summary.p_valuable
         # the 1e-4 keeps float error from turning 0.7 into 60
-        guess = jnp.clip(jnp.floor(10.0 * summary.p_valuable + 1e-4), 0, 10).astype(jnp.int32)
-        guess = guess * 10
-        delta = (instance.rock_pos - state.pos).astype(jnp.int32)  # int32[M, 2]
-        dist = jnp.sum(jnp.abs(delta), axis=-1)
+        guess = [jnp.clip(jnp.floor(10.0 * p[i] + 1e-4), 0, 10).astype(jnp.int32) * 10
+                 for i in range(m)]
+        dx = [instance.rock_pos[i, 0] - state.pos[0] for i in range(m)]
+        dy = [instance.rock_pos[i, 1] - state.pos[1] for i in range(m)]
+        dist = [jnp.abs(a) + jnp.abs(b) for a, b in zip(dx, dy)]
 
         def extremes(v):
-            lo = jnp.min(jnp.where(unsampled, v, jnp.iinfo(jnp.int32).max))
-            hi = jnp.max(jnp.where(unsampled, v, jnp.iinfo(jnp.int32).min))
-            return unsampled & (v == lo), unsampled & (v == hi)
+            big, small = jnp.iinfo(jnp.int32).max, jnp.iinfo(jnp.int32).min
+            lo = functools.reduce(jnp.minimum, [jnp.where(s, big, x) for s, x in zip(sampled, v)])
+            hi = functools.reduce(jnp.maximum, [jnp.where(s, small, x)
+                                                for s, x in zip(sampled, v)])
+            return (jnp.stack([~s & (x == lo) for s, x in zip(sampled, v)]),
+                    jnp.stack([~s & (x == hi) for s, x in zip(sampled, v)]))
 
         min_dist, max_dist = extremes(dist)
         worst_guess, best_guess = extremes(guess)
-        k = jnp.sum(sampled, dtype=jnp.int32)
-        return {"guess": guess, "dist": dist, "delta_x": delta[:, 0], "delta_y": delta[:, 1],
-                "min_dist": min_dist, "max_dist": max_dist,
+        k = functools.reduce(jnp.add, [s.astype(jnp.int32) for s in sampled])
+        # the percentage rounded down to a quarter, looked up (an integer division would
+        # be a kernel of its own)
+        num_sampled = functools.reduce(
+            lambda acc, j: jnp.where(k == j, jnp.int32((100 * j // m) // 25 * 25), acc),
+            range(m + 1), jnp.zeros((), jnp.int32))
+        return {"guess": jnp.stack(guess), "dist": jnp.stack(dist), "delta_x": jnp.stack(dx),
+                "delta_y": jnp.stack(dy), "min_dist": min_dist, "max_dist": max_dist,
                 "best_guess": best_guess, "worst_guess": worst_guess,
-                "sampled": sampled, "num_sampled": (100 * k // m) // 25 * 25}
+                "sampled": jnp.stack(sampled), "num_sampled": num_sampled}
 
     def features_from_particles(self, particles: RockState, summary: RockSummary,
                                 state: RockState, instance: RockInstance

@@ -28,8 +28,11 @@ def suggested_actions(domain: Domain, config: PlannerConfig, state: State,
     if config.tree_knowledge == "preferred":
         return domain.preferred_actions(state, summary, instance)
     if config.tree_knowledge == "rules":
-        features = domain.features(summary, state, instance)
-        return config.rules(features) & domain.legal_actions(state, instance)
+        rules = config.rules(domain.features(summary, state, instance))
+        legal = domain.legal_actions(state, instance)
+        # elementwise over the static action axis: then XLA folds the stacks inside both
+        # masks into scalars instead of materializing them (see `tree._prior_row`)
+        return jnp.stack([rules[a] & legal[a] for a in range(domain.num_actions)])
     return jnp.zeros((domain.num_actions,), bool)
 
 

@@ -111,7 +111,7 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     tree, summaries, summary = leaf.tree, leaf.summaries, None
     is_new = leaf.child == UNVISITED
     if summaries is not None:
-        summaries, summary = _add_summary(domain, instance, leaf, is_new)
+        summaries, summary = _add_summary(domain, instance, leaf)
     leaf_prior = prior.suggested_actions(domain, config, leaf.state, summary, instance)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, config.prior_count,
                   config.prior_value, is_new)
@@ -132,9 +132,9 @@ def _step_keys(key: rng.Key, depth: jax.Array) -> jax.Array:
     return rng.split(rng.fold_in(key, depth))
 
 
-def _add_summary(domain: Domain, instance: Instance, leaf: _Descent, is_new: jax.Array
+def _add_summary(domain: Domain, instance: Instance, leaf: _Descent
                  ) -> tuple[Summary, Summary]:
-    """(summaries with the new node's row written when `is_new`, the leaf's summary).
+    """(summaries with the row of the node `expand` may add written, the leaf's summary).
 
     The new row is its parent's summary updated by the last edge. The leaf's summary is read
     back from the written table rather than taken from the update: then nothing reads the
@@ -145,8 +145,9 @@ def _add_summary(domain: Domain, instance: Instance, leaf: _Descent, is_new: jax
     row = leaf.tree.num_nodes  # the row `expand` fills
     parent = jax.tree_util.tree_map(lambda t: t[leaf.node], leaf.summaries)
     new = domain.update_summary(parent, leaf.parent_state, leaf.action, leaf.obs, instance)
-    summaries = jax.tree_util.tree_map(
-        lambda t, x: t.at[row].set(jnp.where(is_new, x, t[row])), leaf.summaries, new)
+    # Written even when no node is added: the row is then free, and nothing reads a free
+    # row before the expansion that takes it writes it again.
+    summaries = jax.tree_util.tree_map(lambda t, x: t.at[row].set(x), leaf.summaries, new)
     return summaries, jax.tree_util.tree_map(lambda t: t[row], summaries)
 
 

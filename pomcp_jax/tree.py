@@ -72,14 +72,14 @@ def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
     """Adds the child of edge (parent, action, obs) when `do` (bool[]) holds.
 
     Only O(A * O) entries are touched either way, so the cost under vmap stays constant: the
-    next free row is rewritten as `where(do, prior row, old row)`. (The data dependency on
-    `do` also keeps XLA from hoisting the write above the descent that reads the tree, which
-    would force a copy of the edge arrays.)
+    next free row is rewritten as `where(do, prior row, 0)`: a free row is still all zeros
+    (only `expand` writes rows past the root, and only the one it then takes), so nothing
+    has to read it first. (The data dependency on `do` also keeps XLA from hoisting the write
+    above the descent that reads the tree, which would force a copy of the edge arrays.)
     """
     node = tree.num_nodes
     rows = _prior_row(prior_mask, prior_count, prior_value)
-    olds = (tree.visits[node], tree.return_sum[node], tree.prior_mask[node])
-    visits, return_sum, mask = (jnp.where(do, new, old) for new, old in zip(rows, olds))
+    visits, return_sum, mask = (jnp.where(do, new, jnp.zeros_like(new)) for new in rows)
     old_child = tree.children[parent, action, obs]
     return tree.replace(
         visits=tree.visits.at[node].set(visits),
@@ -92,8 +92,22 @@ def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
 
 def _prior_row(prior_mask: jax.Array, prior_count: float, prior_value: float
                ) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """(visits, return_sum, mask) of a new node: `float32[A], float32[A], bool[A]`."""
-    mask = prior_mask.astype(bool)
+    """(visits, return_sum, mask) of a new node: `float32[A], float32[A], bool[A]`.
+
+    The mask goes through a bit-packed scalar: a mask built from per-action scalars (a rule
+    program, a legal test) is a `stack`, which XLA:CPU computes as one kernel per element
+    plus a concatenate; the packed scalar and its unpacking over an iota fuse into the row
+    writes (measured at 2^12 with the paper's rules: 1.70x plain POMCP unpacked, 1.11x).
+    """
+    num = prior_mask.shape[0]
+    words = []  # 32 actions per word
+    for start in range(0, num, 32):
+        width = min(32, num - start)
+        bits = functools.reduce(jnp.bitwise_or, [
+            jnp.where(prior_mask[start + a], jnp.uint32(1 << a), jnp.uint32(0))
+            for a in range(width)])
+        words.append((bits >> jnp.arange(width, dtype=jnp.uint32)) & 1 == 1)
+    mask = words[0] if len(words) == 1 else jnp.concatenate(words)
     return (jnp.where(mask, prior_count, 0.0).astype(jnp.float32),
             jnp.where(mask, prior_count * prior_value, 0.0).astype(jnp.float32), mask)
 

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import random
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pomcp_jax.asp import clingo_brave, compile_rules, context_facts, random_contexts
+from pomcp_jax.asp import clingo_brave, compile_rules, context_facts, random_contexts, unrolled
 from pomcp_jax.domain import ActionAtom, Predicate, Signature
 
 ROCK = ("rock",)
@@ -296,3 +298,16 @@ def test_jax_evaluation_equals_numpy_evaluation_on_random_programs():
         np.testing.assert_array_equal(np.asarray(got_mask), want_mask)
         for name in want:
             np.testing.assert_array_equal(np.asarray(got[name]), want[name])
+
+
+def test_unrolled_evaluation_equals_numpy_evaluation_on_random_programs():
+    """One context at a time (the planner's path), traced and folded from constants alike."""
+    for i in range(40):
+        compiled = compile_rules(_Gen(random.Random(2000 + i)).program(), MINI)
+        contexts = random_contexts(MINI, 8, i)
+        want = compiled.mask(contexts, xp=np)
+        traced = jax.vmap(compiled.mask)({k: jnp.asarray(v) for k, v in contexts.items()})
+        np.testing.assert_array_equal(np.asarray(traced), want)
+        for j in range(8):  # numpy inputs: every operation folds to a Python constant
+            folded, _ = compiled.evaluate({k: v[j] for k, v in contexts.items()}, unrolled)
+            np.testing.assert_array_equal(folded.astype(bool), want[j])

@@ -241,6 +241,19 @@ def test_expand_without_do_changes_nothing_visible():
     assert int(same.num_nodes) == 1 and int(same.children[0, 1, 1]) == UNVISITED
 
 
+@pytest.mark.parametrize("num_actions", [3, 32, 37])
+def test_expand_writes_the_prior_row_of_any_mask(num_actions):
+    # the row goes through 32-action words (`tree._prior_row`); 37 = RockSample's 32 rocks
+    masks = np.random.default_rng(num_actions).random((4, num_actions)) < 0.5
+    tree = add_root(empty_tree(5, num_actions, 2), jnp.asarray(masks[0]), 10.0, 2.0)
+    for i in range(1, 4):
+        tree = jax.jit(expand)(tree, 0, i - 1, 0, jnp.asarray(masks[i]), 10.0, 2.0,
+                               jnp.bool_(True))
+    np.testing.assert_array_equal(np.asarray(tree.prior_mask[:4]), masks)
+    np.testing.assert_array_equal(np.asarray(tree.visits[:4]), np.where(masks, 10.0, 0.0))
+    np.testing.assert_array_equal(np.asarray(tree.return_sum[:4]), np.where(masks, 20.0, 0.0))
+
+
 def _rules_config(mask_fn, **kw):
     return PlannerConfig(num_simulations=300, tree_knowledge="rules",
                          rules=RulePrior(mask_fn, "test"), prior_count=7.0,

@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from pomcp_jax.asp import expr as E
-from pomcp_jax.asp import select
+from pomcp_jax.asp import select, unrolled
 from pomcp_jax.asp.parse import (
     Arith,
     Atom,
@@ -141,7 +141,14 @@ class CompiledRules:
     actions: tuple[tuple[Key, int, bool], ...]  # (key, action index, offset_arg)
 
     def mask(self, features, xp=jnp):
-        """Suggested actions: `bool[..., A]` for features with leading batch axes `...`."""
+        """Suggested actions: `bool[..., A]` for features with leading batch axes `...`.
+
+        With jax.numpy and one context (no batch axes, as inside a search, vmapped or not),
+        the plan is traced element by element (`unrolled`), which XLA fuses into a few
+        kernels instead of one per reduction.
+        """
+        if xp is jnp and not _batch_shape(self.signature, features):
+            return unrolled.to_jax(self.evaluate(features, unrolled)[0], bool)
         return self.evaluate(features, xp)[0]
 
     def derived(self, features, xp=jnp) -> dict[str, Any]:
@@ -227,18 +234,24 @@ def _table_names(keys: list[Key]) -> dict[Key, str]:
     return {k: k[0] if count[k[0]] == 1 else _sig(k) for k in keys}
 
 
+def _batch_shape(signature: Signature, features) -> tuple[int, ...]:
+    """The leading axes of the features beyond their entity arguments (taken from the first)."""
+    for pred in signature.features:
+        if pred.name in features:
+            shape = np.shape(features[pred.name])
+            return tuple(shape[:len(shape) - len(pred.args)])
+    return ()
+
+
 def _flatten(signature: Signature, features, xp):
-    batch_shape = None
+    batch_shape = _batch_shape(signature, features)
     flat = {}
     for pred in signature.features:
-        if pred.name not in features:
-            continue
-        arr = xp.asarray(features[pred.name])
-        if batch_shape is None:
-            batch_shape = tuple(arr.shape[:arr.ndim - len(pred.args)])
-        flat[pred.name] = xp.reshape(arr, (math.prod(batch_shape),) + tuple(
-            arr.shape[len(batch_shape):]))
-    return (batch_shape or ()), flat
+        if pred.name in features:
+            arr = xp.asarray(features[pred.name])
+            flat[pred.name] = xp.reshape(arr, (math.prod(batch_shape),) + tuple(
+                arr.shape[len(batch_shape):]))
+    return batch_shape, flat
 
 
 def _run_rule(env: E.Env, step: RuleStep, sizes):

@@ -122,11 +122,9 @@ class Const(Expr):
         return str(self.value).lower() if isinstance(self.value, bool) else str(self.value)
 
 
-_BINARY = {
-    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
-    "<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
-    ">=": lambda a, b: a >= b, "=": lambda a, b: a == b, "!=": lambda a, b: a != b,
-}
+# named functions rather than operators: the unrolled module's object arrays cannot compare
+_BINARY = {"+": "add", "-": "subtract", "*": "multiply", "<": "less", "<=": "less_equal",
+           ">": "greater", ">=": "greater_equal", "=": "equal", "!=": "not_equal"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,7 +136,8 @@ class Binary(Expr):
     right: Expr
 
     def eval(self, env, frame):
-        return _BINARY[self.op](self.left.eval(env, frame), self.right.eval(env, frame))
+        fn = getattr(env.xp, _BINARY[self.op])
+        return fn(self.left.eval(env, frame), self.right.eval(env, frame))
 
     def render(self, frame):
         op = "==" if self.op == "=" else self.op
@@ -150,7 +149,7 @@ class Negate(Expr):
     arg: Expr
 
     def eval(self, env, frame):
-        return -self.arg.eval(env, frame)
+        return env.xp.negative(self.arg.eval(env, frame))
 
     def render(self, frame):
         return f"-{self.arg.render(frame)}"

@@ -36,7 +36,7 @@ def run_choice(env: E.Env, step, sizes):
             if part.key == key:
                 val = E.place(env, part.frame, part.body.eval(env, part.frame), part.head,
                               sizes[key], kind)
-                out = xp.logical_or(out, val) if kind == "any" else out + val
+                out = xp.logical_or(out, val) if kind == "any" else xp.add(out, val)
         return xp.reshape(out, (batch, -1))
 
     avail = xp.concatenate([table(step.candidates, k, "any") for k in step.keys], axis=1)
@@ -57,15 +57,15 @@ def run_choice(env: E.Env, step, sizes):
     if costs:
         sign = xp.zeros_like(costs[0])
         for c in reversed(costs):  # the highest level decides last, so it wins
-            sign = xp.where(c != 0, xp.sign(c), sign)
-        negative = xp.sum(xp.logical_and(avail, sign < 0), axis=1, dtype=xp.int32)
-        zero = xp.sum(xp.logical_and(avail, sign == 0), axis=1, dtype=xp.int32)
+            sign = xp.where(xp.not_equal(c, 0), xp.sign(c), sign)
+        negative = xp.sum(xp.logical_and(avail, xp.less(sign, 0)), axis=1, dtype=xp.int32)
+        zero = xp.sum(xp.logical_and(avail, xp.equal(sign, 0)), axis=1, dtype=xp.int32)
         less = xp.zeros(avail.shape + avail.shape[1:], dtype=bool)  # less[b, i, j]: i < j
         equal = xp.ones(avail.shape + avail.shape[1:], dtype=bool)
         for c in costs:
             ci, cj = c[:, :, None], c[:, None, :]
-            less = xp.logical_or(less, xp.logical_and(equal, ci < cj))
-            equal = xp.logical_and(equal, ci == cj)
+            less = xp.logical_or(less, xp.logical_and(equal, xp.less(ci, cj)))
+            equal = xp.logical_and(equal, xp.equal(ci, cj))
         cheaper = xp.sum(xp.logical_and(avail[:, :, None], less), axis=1, dtype=xp.int32)
     else:
         negative = xp.zeros_like(n)
@@ -73,9 +73,9 @@ def run_choice(env: E.Env, step, sizes):
         cheaper = xp.zeros(avail.shape, dtype=xp.int32)
     lower = step.lower
     top = n if step.upper is None else xp.minimum(n, step.upper)
-    infeasible = xp.logical_and(fires, top < lower)
-    kmax = xp.clip(negative + zero, lower, xp.maximum(top, lower))
-    brave = xp.logical_and(avail, cheaper < kmax[:, None])
+    infeasible = xp.logical_and(fires, xp.less(top, lower))
+    kmax = xp.clip(xp.add(negative, zero), lower, xp.maximum(top, lower))
+    brave = xp.logical_and(avail, xp.less(cheaper, kmax[:, None]))
     out, start = {}, 0
     for key, shape in zip(step.keys, step.sizes):
         width = math.prod(shape)
