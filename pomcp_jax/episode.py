@@ -97,14 +97,15 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
 
     def act(c):
         t, state, summary = c["t"], c["state"], c["summary"]
-        k_search, k_act, k_step, k_update = rng.split(rng.fold_in(k_run, t), 4)
-        root_summary = domain.summary_from_particles(c["particles"], summary, instance)
+        once = functools.partial(_once, t >= 0)  # see `_once`
+        k_search, k_act, k_step, k_update = once(rng.split(rng.fold_in(k_run, t), 4))
+        root_summary = once(domain.summary_from_particles(c["particles"], summary, instance))
         tree = search(k_search, domain, config, instance, c["particles"], state,
                       root_summary)
         allowed = prior.allowed_actions(domain, config.tree_knowledge, state, instance)
-        action = best_action(k_act, tree, allowed)
-        next_state, obs, reward, done = domain.step(k_step, state, action, instance)
-        next_summary = domain.update_summary(summary, state, action, obs, instance)
+        action = once(best_action(k_act, tree, allowed))
+        next_state, obs, reward, done = once(domain.step(k_step, state, action, instance))
+        next_summary = once(domain.update_summary(summary, state, action, obs, instance))
         particles, depleted = belief.update(k_update, domain, instance, c["particles"],
                                             action, obs, next_summary, next_state)
         recorded, states = c["features"], c["states"]
@@ -131,6 +132,26 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         observations=c["observations"], rewards=c["rewards"], features=c["features"],
         states=c["states"],
     )
+
+
+def _once(always: jax.Array, x):
+    """`x`, with XLA kept from copying its computation into each fusion that reads it.
+
+    XLA copies a cheap producer into every fusion that consumes it, which inside the search
+    loop saves kernel launches. In the code that runs once per real step (keys, best
+    action, real step, summaries) it only multiplied compile time: that part was 5557 of
+    the runner's 9657 fused instructions, and 1429 of 5521 behind these loops (XLA compile
+    of the legal runner at 2^12 measured 3.1-3.5 s before, 2.5-2.7 s after). A loop of one
+    trip that XLA cannot count is a boundary it does not fuse across; optimization barriers
+    are removed by XLA:CPU before fusion. `always` is a traced True (the step counter >= 0):
+    the loop then runs once and returns `x`.
+    """
+    def body(c):
+        _, x, _ = c
+        return x, x, jnp.zeros((), bool)
+
+    zeros = jax.tree_util.tree_map(jnp.zeros_like, x)
+    return jax.lax.while_loop(lambda c: c[2], body, (zeros, x, always))[0]
 
 
 def _run_batch(domain: Domain, config: PlannerConfig, lanes: int, seed_key: rng.Key,
