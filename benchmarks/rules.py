@@ -38,9 +38,8 @@ def variant(domain, sims: int, name: str) -> PlannerConfig:
     prior = RulePrior.from_file(RULES, domain.signature, domain.num_actions, engine)
     if name == "unapplied":
         # False at run time (no more than 100 % of the rocks are sampled), so XLA cannot
-        # fold the mask away.
-        # Elementwise over the actions, like `prior.suggested_actions`, so that XLA fuses it
-        # as it fuses the applied mask.
+        # fold the mask away; elementwise over the actions, like `prior.suggested_actions`,
+        # so that XLA fuses it as it fuses the applied mask.
         rules = prior.fn
 
         def unapplied(f):
