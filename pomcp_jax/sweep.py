@@ -36,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import glob
 import hashlib
 import io
 import itertools
@@ -745,12 +746,27 @@ def domain_argv(domain: str, options: dict) -> list[str]:
     return argv
 
 
+def _made(workdir: str, kind: str, name: str) -> str | None:
+    """An existing `kind/name` file of this sweep's workdir or of another sweep's beside it.
+
+    Files are named by the hash of their recipe, so another sweep's is the same file: the
+    RockSample study's two sweeps train on the same traces, an hour of simulation.
+    """
+    own = os.path.join(workdir, kind, name)
+    if os.path.exists(own):
+        return own
+    others = glob.glob(os.path.join(glob.escape(os.path.dirname(workdir) or "."), "*.work",
+                                    kind, glob.escape(name)))
+    return min(others, default=None)
+
+
 def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False) -> str:
     """The trace file of `recipe`, generated once (atomically) and reused."""
     _need_learner()
-    path = os.path.join(workdir, "traces", digest(recipe)[:16] + ".npz")
-    if os.path.exists(path):
-        return path
+    name = digest(recipe)[:16] + ".npz"
+    if made := _made(workdir, "traces", name):
+        return made
+    path = os.path.join(workdir, "traces", name)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = path[:-4] + f".tmp{os.getpid()}.npz"
     argv = ["trace", *domain_argv(recipe["domain"], recipe["options"]),
@@ -781,9 +797,10 @@ def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, worker
     traces_recipe = trace_recipe(domain, options, recipe["traces"])
     options = traces_recipe["options"]  # the training domain
     key = {"domain": domain, "options": options, **recipe}
-    path = os.path.join(workdir, "rules", digest(key)[:16] + ".lp")
-    if os.path.exists(path):
-        return path
+    name = digest(key)[:16] + ".lp"
+    if made := _made(workdir, "rules", name):
+        return made
+    path = os.path.join(workdir, "rules", name)
     traces = trace_file(traces_recipe, workdir, workers)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = path[:-3] + f".tmp{os.getpid()}.lp"

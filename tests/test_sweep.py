@@ -275,6 +275,24 @@ def test_learning_steps_are_named_plainly_when_the_learner_is_missing(tmp_path, 
         sweeps.run(sweep, str(tmp_path / "r.csv"), progress=False)
 
 
+def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkeypatch):
+    made = []
+
+    def fake_cli(argv):  # stands in for `pomcp-jax trace`: writes its --out file
+        made.append(argv[0])
+        Path(argv[argv.index("--out") + 1]).write_text("traces")
+        return ""
+
+    monkeypatch.setattr(sweeps, "cli", fake_cli)
+    monkeypatch.setattr(sweeps, "learner_available", lambda: True)
+    recipe = {"domain": "tiger", "options": {}, "sims": 4, "episodes": 2, "seed": 0,
+              "knowledge": "legal"}
+    first = sweeps.trace_file(recipe, str(tmp_path / "a.work"), 1)
+    again = sweeps.trace_file(recipe, str(tmp_path / "b.work"), 1)
+    other = sweeps.trace_file({**recipe, "seed": 1}, str(tmp_path / "b.work"), 1)
+    assert again == first and other != first and made == ["trace", "trace"]
+
+
 def test_one_real_cell_end_to_end(tmp_path):
     """The default runner: a real `evaluate` of a tiny Tiger cell, its row and its returns."""
     path = write_config(tmp_path, '[domain]\nname = "tiger"\n[run]\nepisodes = 2\n'
