@@ -97,7 +97,7 @@ def _prior_row(prior_mask: jax.Array, prior_count: float, prior_value: float
     The mask goes through a bit-packed scalar: a mask built from per-action scalars (a rule
     program, a legal test) is a `stack`, which XLA:CPU computes as one kernel per element
     plus a concatenate; the packed scalar and its unpacking over an iota fuse into the row
-    writes (measured at 2^12 with the paper's rules: 1.70x plain POMCP unpacked, 1.11x).
+    writes (measured at 2^12 with the paper's rules: 1.70x plain POMCP unpacked, 1.11-1.14x).
     """
     num = prior_mask.shape[0]
     words = []  # 32 actions per word
