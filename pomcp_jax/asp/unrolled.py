@@ -34,15 +34,17 @@ def _constant(x) -> bool:
     return isinstance(x, (bool, int))
 
 
+def _elementwise(op, nargs: int):
+    """`op` over the elements of object arrays (numpy scalars passed as Python values)."""
+    ufunc = np.frompyfunc(lambda *args: op(*(_plain(a) for a in args)), nargs, 1)
+    return lambda *args: _wrap(ufunc(*args))
+
+
 def _lift(py_op, jax_op, nargs: int):
     """An elementwise op over object arrays: Python's on constants, JAX's otherwise."""
     def one(*args):
-        args = tuple(_plain(a) for a in args)
-        if all(_constant(a) for a in args):
-            return py_op(*args)
-        return jax_op(*args)
-    ufunc = np.frompyfunc(one, nargs, 1)
-    return lambda *args: _wrap(ufunc(*args))
+        return py_op(*args) if all(_constant(a) for a in args) else jax_op(*args)
+    return _elementwise(one, nargs)
 
 
 def _wrap(x):
@@ -88,14 +90,14 @@ greater = _lift(operator.gt, jnp.greater, 2)
 greater_equal = _lift(operator.ge, jnp.greater_equal, 2)
 equal = _lift(operator.eq, jnp.equal, 2)
 not_equal = _lift(operator.ne, jnp.not_equal, 2)
-logical_and = _lift(_logical(False, jnp.logical_and), _logical(False, jnp.logical_and), 2)
-logical_or = _lift(_logical(True, jnp.logical_or), _logical(True, jnp.logical_or), 2)
+logical_and = _elementwise(_logical(False, jnp.logical_and), 2)
+logical_or = _elementwise(_logical(True, jnp.logical_or), 2)
 logical_not = _lift(operator.not_, jnp.logical_not, 1)
 minimum = _lift(min, jnp.minimum, 2)
 maximum = _lift(max, jnp.maximum, 2)
 sign = _lift(_sign, jnp.sign, 1)
-where = _lift(_select, _select, 3)
-_as_int = _lift(_to_int, _to_int, 1)
+where = _elementwise(_select, 3)
+_as_int = _elementwise(_to_int, 1)
 
 
 def clip(x, lo, hi):
@@ -116,8 +118,9 @@ def asarray(x) -> np.ndarray:
 
 def to_jax(x: np.ndarray, dtype) -> jax.Array:
     """The JAX array of an object array's elements."""
-    flat = jnp.stack([jnp.asarray(v, dtype) for v in x.reshape(-1)]) if x.size else None
-    return jnp.zeros(x.shape, dtype) if flat is None else flat.reshape(x.shape)
+    if not x.size:
+        return jnp.zeros(x.shape, dtype)
+    return jnp.stack([jnp.asarray(v, dtype) for v in x.reshape(-1)]).reshape(x.shape)
 
 
 def full(shape, value, dtype=None) -> np.ndarray:
