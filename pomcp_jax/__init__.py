@@ -14,6 +14,10 @@ The public API, for scripts and notebooks:
 
 __version__ = "0.1.0"
 
+from pomcp_jax.xla_flags import compile_whole_loops
+
+compile_whole_loops()  # before anything starts JAX's backend (see pomcp_jax/xla_flags.py)
+
 from pomcp_jax.asp import compile_rules, verify_rules
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances

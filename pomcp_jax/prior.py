@@ -31,7 +31,7 @@ def suggested_actions(domain: Domain, config: PlannerConfig, state: State,
         rules = config.rules(domain.features(summary, state, instance))
         legal = domain.legal_actions(state, instance)
         # elementwise over the static action axis: then XLA folds the stacks inside both
-        # masks into scalars instead of materializing them (see `tree._prior_row`)
+        # masks into scalars instead of materializing them (see `tree._packed`)
         return jnp.stack([rules[a] & legal[a] for a in range(domain.num_actions)])
     return jnp.zeros((domain.num_actions,), bool)
 

@@ -115,8 +115,12 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     leaf_prior = prior.suggested_actions(domain, config, leaf.state, summary, instance)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, config.prior_count,
                   config.prior_value, is_new)
+    # Never true (visit counts are >= 0), but read after the expansion: so the new node's
+    # prior, which reads the leaf state, is computed before the rollout updates that state
+    # in place; otherwise XLA copies the leaf state for the rollout every simulation.
+    after_expansion = jnp.isnan(tree.visits[leaf.tree.num_nodes, 0])
     leaf_return = rollout(k_roll, domain, config, instance, leaf.state, summary, leaf.depth,
-                          leaf.done | ~is_new)
+                          leaf.done | ~is_new | after_expansion)
     tree = backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
                   domain.discount)
     return tree, summaries

@@ -57,7 +57,8 @@ def empty_tree(capacity: int, num_actions: int, num_observations: int) -> Tree:
 def add_root(tree: Tree, prior_mask: jax.Array, prior_count: float, prior_value: float
              ) -> Tree:
     """Creates node 0, whose suggested actions (`bool[A]`) start at (count, value)."""
-    visits, return_sum, mask = _prior_row(prior_mask, prior_count, prior_value)
+    mask = _packed(prior_mask)
+    visits, return_sum = _prior_stats(mask, prior_count, prior_value)
     return tree.replace(
         visits=tree.visits.at[0].set(visits),
         return_sum=tree.return_sum.at[0].set(return_sum),
@@ -76,40 +77,46 @@ def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
     (only `expand` writes rows past the root, and only the one it then takes), so nothing
     has to read it first. (The data dependency on `do` also keeps XLA from hoisting the write
     above the descent that reads the tree, which would force a copy of the edge arrays.)
+    The count and return rows are made from the mask row read back after its write: from
+    `prior_mask` itself, XLA evaluates the rules once in each of the three row writes.
     """
     node = tree.num_nodes
-    rows = _prior_row(prior_mask, prior_count, prior_value)
-    visits, return_sum, mask = (jnp.where(do, new, jnp.zeros_like(new)) for new in rows)
+    masks = tree.prior_mask.at[node].set(jnp.where(do, _packed(prior_mask), False))
+    visits, return_sum = _prior_stats(masks[node], prior_count, prior_value)
     old_child = tree.children[parent, action, obs]
     return tree.replace(
         visits=tree.visits.at[node].set(visits),
         return_sum=tree.return_sum.at[node].set(return_sum),
-        prior_mask=tree.prior_mask.at[node].set(mask),
+        prior_mask=masks,
         children=tree.children.at[parent, action, obs].set(jnp.where(do, node, old_child)),
         num_nodes=node + do.astype(jnp.int32),
     )
 
 
-def _prior_row(prior_mask: jax.Array, prior_count: float, prior_value: float
-               ) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """(visits, return_sum, mask) of a new node: `float32[A], float32[A], bool[A]`.
+def _prior_stats(mask: jax.Array, prior_count: float, prior_value: float
+                 ) -> tuple[jax.Array, jax.Array]:
+    """(visits, return_sum) rows, `float32[A]` each, of a node whose prior suggests `mask`."""
+    return (jnp.where(mask, prior_count, 0.0).astype(jnp.float32),
+            jnp.where(mask, prior_count * prior_value, 0.0).astype(jnp.float32))
 
-    The mask goes through a bit-packed scalar: a mask built from per-action scalars (a rule
-    program, a legal test) is a `stack`, which XLA:CPU computes as one kernel per element
-    plus a concatenate; the packed scalar and its unpacking over an iota fuse into the row
-    writes (measured at 2^12 with the paper's rules: 1.70x plain POMCP unpacked, 1.11-1.14x).
+
+def _packed(prior_mask: jax.Array) -> jax.Array:
+    """`prior_mask` (bool[A]) through bit-packed scalars, 32 actions per word.
+
+    A mask built from per-action scalars (a rule program, a legal test) is a `stack`, which
+    XLA:CPU computes as one kernel per element plus a concatenate; the packed scalar and its
+    unpacking over an iota fuse into the row write (measured at 2^12 with the paper's
+    rules: 1.70x plain POMCP unpacked, 1.11-1.14x packed).
     """
     num = prior_mask.shape[0]
-    words = []  # 32 actions per word
+    words = []
     for start in range(0, num, 32):
         width = min(32, num - start)
         bits = functools.reduce(jnp.bitwise_or, [
             jnp.where(prior_mask[start + a], jnp.uint32(1 << a), jnp.uint32(0))
             for a in range(width)])
         words.append((bits >> jnp.arange(width, dtype=jnp.uint32)) & 1 == 1)
-    mask = words[0] if len(words) == 1 else jnp.concatenate(words)
-    return (jnp.where(mask, prior_count, 0.0).astype(jnp.float32),
-            jnp.where(mask, prior_count * prior_value, 0.0).astype(jnp.float32), mask)
+    return words[0] if len(words) == 1 else jnp.concatenate(words)
 
 
 def q_values(tree: Tree, node: jax.Array) -> jax.Array:

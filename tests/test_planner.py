@@ -243,7 +243,7 @@ def test_expand_without_do_changes_nothing_visible():
 
 @pytest.mark.parametrize("num_actions", [3, 32, 37])
 def test_expand_writes_the_prior_row_of_any_mask(num_actions):
-    # the row goes through 32-action words (`tree._prior_row`); 37 = RockSample's 32 rocks
+    # the row goes through 32-action words (`tree._packed`); 37 = RockSample's 32 rocks
     masks = np.random.default_rng(num_actions).random((4, num_actions)) < 0.5
     tree = add_root(empty_tree(5, num_actions, 2), jnp.asarray(masks[0]), 10.0, 2.0)
     for i in range(1, 4):

@@ -6,7 +6,7 @@ Python constants, so every reduction over an entity axis becomes a chain of scal
 operations and constants fold away while tracing. Why: on CPU, XLA ends a fusion at every
 reduction, and each fusion is a kernel launch of its own. Inside the search loop, the
 paper's RockSample rules written with jax.numpy added 31 kernels to every simulation; this
-way (with `tree._prior_row`'s packed mask and RockSample's reduction-free features) they
+way (with `tree._packed`'s packed mask and RockSample's reduction-free features) they
 fuse into the node's row writes, and the rule prior's cost fell from 1.28x plain POMCP to
 1.07-1.10x. Only for one context at a time (a batch of B contexts would unroll B times);
 `CompiledRules.mask` chooses.
