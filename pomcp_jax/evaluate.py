@@ -15,6 +15,7 @@ import math
 import multiprocessing
 import os
 import platform
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -103,8 +104,8 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
         rounded up to a multiple of the device count.
       workers: processes to spread the chunks over, each pinned to one core. On CPU, XLA
         runs one executable on one thread even with several host devices, so processes are
-        how a run uses every core (measured on 2 cores at 2^12 simulations: 156k
-        simulations/s with 2 workers, 82k with one pinned, 67k in one unpinned process).
+        how a run uses every core (measured on 2 cores at 2^12 simulations, 50 episodes:
+        478k simulations/s with 2 workers; 289k with one, pinned, on 4 episodes).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -172,19 +173,40 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
     """
     context = multiprocessing.get_context("spawn")
     cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_pin_worker,
-                               initargs=(context.Value("i", 0), cores))
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
+                               initargs=(context.Value("i", 0), cores, os.getpid()))
     atexit.register(pool.shutdown, cancel_futures=True)
     return pool
+
+
+def _start_worker(started, cores: list[int], parent: int) -> None:
+    """Runs in each new worker before it starts XLA: ties it to its parent, then pins it."""
+    _exit_with_parent(parent)
+    _pin_worker(started, cores)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Ends this worker when the process `parent` is gone.
+
+    A run or sweep killed by a signal runs no exit handler, and its workers would finish
+    their chunk of episodes (minutes at 2^15 simulations) on cores the rerun needs; a watch
+    thread notices the new parent id within a second.
+    """
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _pin_worker(started, cores: list[int]) -> None:
     """Pins the i-th worker to core i (round robin), before it starts XLA.
 
-    XLA sizes its CPU thread pool from the process's cores and runs the independent parts
-    of a loop body on it; for a search loop the hand-offs cost more than they gain. Pinned,
-    each worker runs its episodes on one core without contention (measured on 2 cores: one
-    search 80k simulations/s pinned vs 61k unpinned).
+    XLA sizes its CPU thread pool from the process's cores and runs independent kernels on
+    it; for a search loop run kernel by kernel the hand-offs cost more than they gained (one
+    search, 80k simulations/s pinned vs 61k unpinned, measured before whole loops became
+    single kernels: `pomcp_jax/xla_flags.py`). Pinned, workers never compete for a core.
     """
     with started.get_lock():
         index = started.value

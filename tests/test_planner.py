@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import subprocess
+import sys
+import textwrap
+import time
 from typing import ClassVar
 
 import chex
@@ -455,3 +459,31 @@ def test_worker_processes_give_the_episodes_of_one_process_each_on_one_core():
         pool = worker_pool(2)
         cores = [pool.submit(os.sched_getaffinity, 0).result() for _ in range(4)]
         assert all(len(c) == 1 for c in cores)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:  # a zombie waiting to be reaped is gone too
+            return stat.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+def test_workers_exit_when_the_run_that_started_them_is_killed():
+    script = textwrap.dedent("""
+        import os, signal, time
+        from pomcp_jax.evaluate import worker_pool
+        pool = worker_pool(1)
+        print(pool.submit(os.getpid).result(), flush=True)
+        pool.submit(time.sleep, 120)  # a long chunk of episodes
+        time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGKILL)  # no exit handler runs
+    """)
+    out = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True,
+                         text=True, timeout=120)
+    worker = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 15
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(worker)
