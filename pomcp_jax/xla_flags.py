@@ -5,7 +5,7 @@ default) as a sequence of kernels launched one by one at every iteration; smalle
 are compiled into one function. The simulation loop of a search carries its tree, so by
 default each simulation costs some 40 kernel launches. Raising the threshold compiles a
 whole search, and a whole episode, into one function: the same results bit for bit, about
-1.6x more simulations per second and shorter compiles (see `benchmarks/throughput.py`).
+1.6x more simulations per second and shorter compiles (docs/results.md, section 5).
 
 The option is read when JAX starts its CPU backend, so `import pomcp_jax` sets it in
 `XLA_FLAGS` (which worker processes inherit) unless the user's `XLA_FLAGS` already passes
@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import MutableMapping
 
 OPTION = "xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
 
 
-def compile_whole_loops(environ: os._Environ | dict = os.environ) -> bool:
+def compile_whole_loops(environ: MutableMapping[str, str] = os.environ) -> bool:
     """Adds `--OPTION` to `environ["XLA_FLAGS"]`; False if the user's flags already set
     `xla_backend_extra_options` (left unchanged). Warns if JAX's backend is already up."""
     flags = environ.get("XLA_FLAGS", "")
