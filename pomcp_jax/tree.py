@@ -106,7 +106,7 @@ def _packed(prior_mask: jax.Array) -> jax.Array:
     A mask built from per-action scalars (a rule program, a legal test) is a `stack`, which
     XLA:CPU computes as one kernel per element plus a concatenate; the packed scalar and its
     unpacking over an iota fuse into the row write (measured at 2^12 with the paper's
-    rules: 1.70x plain POMCP unpacked, 1.11-1.14x packed).
+    rules, kernel by kernel: 1.70x plain POMCP unpacked, 1.11-1.14x packed).
     """
     num = prior_mask.shape[0]
     words = []
