@@ -8,8 +8,9 @@ reduction, and each fusion is a kernel launch of its own. Inside the search loop
 paper's RockSample rules written with jax.numpy added 31 kernels to every simulation; this
 way (with `tree._packed`'s packed mask and RockSample's reduction-free features) they
 fuse into the node's row writes, and the rule prior's cost fell from 1.28x plain POMCP to
-1.07-1.14x (1.03-1.04x since the search loop compiles to one function). Only for one context at a time (a batch of B contexts would unroll B times);
-`CompiledRules.mask` chooses.
+1.07-1.14x (1.03-1.04x since the search loop compiles to one function). Only for one
+context at a time (a batch of B contexts would unroll B times); `CompiledRules.mask`
+chooses.
 """
 
 from __future__ import annotations
