@@ -68,9 +68,12 @@ def sample_instances(domain: Domain, seed_key: rng.Key, indices: jax.Array) -> I
     return jax.vmap(domain.sample_instance)(keys)
 
 
-def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance
-                ) -> EpisodeResult:
-    """Plays one episode to termination or `domain.max_steps`. Unbatched."""
+def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance,
+                play: jax.Array | bool = True) -> EpisodeResult:
+    """Plays one episode to termination or `domain.max_steps`. Unbatched.
+
+    `play` (bool[]) False returns at once with no step taken: the padding slots of a batch.
+    """
     k_state, k_belief, k_run = rng.split(key, 3)
     horizon = domain.max_steps
     state = domain.sample_state(k_state, instance)
@@ -84,7 +87,7 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
                                         state)
     init = {
         "t": jnp.zeros((), jnp.int32), "state": state, "particles": particles, "summary": summary,
-        "done": jnp.zeros((), bool), "discounted": jnp.zeros((), jnp.float32),
+        "done": ~jnp.asarray(play, bool), "discounted": jnp.zeros((), jnp.float32),
         "undiscounted": jnp.zeros((), jnp.float32), "weight": jnp.ones((), jnp.float32),
         "depletions": jnp.zeros((), jnp.int32),
         "actions": jnp.full((horizon,), -1, jnp.int32),
@@ -159,12 +162,13 @@ def _run_batch(domain: Domain, config: PlannerConfig, lanes: int, seed_key: rng.
     keys = jax.vmap(episode_key, in_axes=(None, 0))(seed_key, indices)
 
     def one(args):
-        key, instance = args
-        return run_episode(key, domain, config, instance)
+        key, instance, play = args
+        return run_episode(key, domain, config, instance, play)
 
+    args = (keys, instances, indices >= 0)
     if lanes == 1:  # a plain scan: `batch_size=1` would still trace the episode under vmap
-        return jax.lax.map(one, (keys, instances))
-    return jax.lax.map(one, (keys, instances), batch_size=lanes)
+        return jax.lax.map(one, args)
+    return jax.lax.map(one, args, batch_size=lanes)
 
 
 def default_lanes() -> int:
@@ -181,7 +185,8 @@ def default_lanes() -> int:
 def episode_runner(domain: Domain, config: PlannerConfig, lanes: int | None = None):
     """The jitted `(seed_key, indices int32[E], instances[E]) -> EpisodeResult[E]`.
 
-    Episodes run `lanes` at a time (vmapped) in a loop on each device; with more than one
+    An index of -1 marks a padding slot: nothing is played there (its result is
+    meaningless), so padding a batch to a fixed size costs no search. Episodes run `lanes` at a time (vmapped) in a loop on each device; with more than one
     device the episode axis is sharded over a 1-D mesh, so E must be a multiple of the
     device count (`run_episodes` and `evaluate` pad for you).
     """
@@ -220,7 +225,7 @@ def run_episodes(key: rng.Key, domain: Domain, instances: Instance, config: Plan
     devices = len(jax.devices())
     pad = (-num) % devices
     if pad:
-        indices = jnp.concatenate([indices, jnp.repeat(indices[-1:], pad)])
+        indices = jnp.concatenate([indices, jnp.full((pad,), -1, jnp.int32)])
         instances = jax.tree_util.tree_map(
             lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), instances)
     out = episode_runner(domain, config)(key, indices, instances)

@@ -2,8 +2,9 @@
 
 Used by `pomcp-jax run`, `trace`, `sweep` and `pipeline`. Compilation is timed apart from
 running (the first chunk's executable is built ahead with `.lower().compile()`), and the
-episodes are cut into equal chunks so that one executable serves them all and a progress bar
-can move. Episode i is the same whatever the chunking (see `episode.episode_key`).
+episodes are cut into chunks of at most `batch`, padded to `batch` with slots that play
+nothing, so that one executable serves them all and a progress bar can move. Episode i is
+the same whatever the chunking (see `episode.episode_key`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import functools
+import itertools
 import math
 import multiprocessing
 import os
@@ -117,21 +119,23 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
     batch = batch or max(1, min(8, math.ceil(episodes / (4 * workers))))
     devices = len(jax.devices())
     batch = devices * math.ceil(min(batch, episodes) / devices)
-    task = functools.partial(_run_chunk, domain, config, seed, batch, episodes, first_episode)
-    starts = list(range(0, episodes, batch))
+    task = functools.partial(_run_chunk, domain, config, seed, batch, first_episode)
+    chunks = chunk_sizes(episodes, batch, workers)
+    starts = [0, *itertools.accumulate(chunks)][:-1]
     parts: dict[int, tuple] = {}
     with Progress(episodes, "episodes", enabled=progress) as bar:
         if workers == 1:
-            for start in starts:
-                parts[start] = task(start)
-                bar.update(min(batch, episodes - start))
+            for start, size in zip(starts, chunks):
+                parts[start] = task(start, size)
+                bar.update(size)
         else:
             pool = worker_pool(workers)
-            futures = {pool.submit(task, start): start for start in starts}
+            futures = {pool.submit(task, start, size): (start, size)
+                       for start, size in zip(starts, chunks)}
             for future in as_completed(futures):
-                start = futures[future]
+                start, size = futures[future]
                 parts[start] = future.result()
-                bar.update(min(batch, episodes - start))
+                bar.update(size)
     ordered = [parts[s] for s in starts]
     results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
     compile_s = max(p[1] for p in ordered)
@@ -140,15 +144,34 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
                       compile_s=compile_s, run_s=run_s, workers=workers)
 
 
+def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:
+    """Episodes per chunk, in order: `batch` at a time, smaller towards the end.
+
+    One worker takes full chunks. Several take chunks of about remaining / (2 * workers),
+    at most `batch`, so the last ones are small and the workers finish together rather than
+    one idling while another plays a whole chunk (guided scheduling; a chunk's padding slots
+    play nothing, so a small chunk costs only its own episodes).
+    """
+    sizes, left = [], episodes
+    while left:
+        size = batch if workers == 1 else max(1, min(batch, math.ceil(left / (2 * workers))))
+        size = min(size, left)
+        sizes.append(size)
+        left -= size
+    return sizes
+
+
 _COMPILED: dict = {}
 
 
-def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int, episodes: int,
-               first_episode: int, start: int) -> tuple[EpisodeResult, float, float, float]:
-    """One chunk: (numpy results, compile seconds (0 if cached), start time, end time)."""
+def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
+               first_episode: int, start: int, size: int
+               ) -> tuple[EpisodeResult, float, float, float]:
+    """Episodes start .. start + size - 1 (size <= batch) as one call of the batch-sized
+    executable: (numpy results, compile seconds (0 if cached), start time, end time)."""
     key = rng.key(seed)
-    indices = first_episode + np.minimum(np.arange(start, start + batch), episodes - 1)
-    indices = jnp.asarray(indices, jnp.int32)
+    slots = np.arange(batch)
+    indices = jnp.asarray(np.where(slots < size, first_episode + start + slots, -1), jnp.int32)
     args = (key, indices, sample_instances(domain, key, indices))
     compile_s = 0.0
     cache_key = (domain, config, batch)
@@ -159,8 +182,7 @@ def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int, epi
     t0 = time.time()
     out = jax.device_get(_COMPILED[cache_key](*args))
     t1 = time.time()
-    take = min(batch, episodes - start)
-    return jax.tree_util.tree_map(lambda x: x[:take], out), compile_s, t0, t1
+    return jax.tree_util.tree_map(lambda x: x[:size], out), compile_s, t0, t1
 
 
 @functools.lru_cache(maxsize=1)

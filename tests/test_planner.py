@@ -20,7 +20,7 @@ import domains
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import episode_runner, run_episode, run_episodes, sample_instances
-from pomcp_jax.evaluate import evaluate, worker_pool
+from pomcp_jax.evaluate import chunk_sizes, evaluate, worker_pool
 from pomcp_jax.search import search
 from pomcp_jax.tree import (
     UNVISITED,
@@ -414,6 +414,41 @@ def test_episodes_are_deterministic_per_seed_and_independent_of_batching():
     for lanes in (1, 2):
         d = episode_runner(ROCKS, config, lanes)(key, indices.astype(jnp.int32), instances)
         np.testing.assert_array_equal(a.actions, d.actions)
+
+
+def test_padding_slots_play_nothing():
+    config = PlannerConfig(num_simulations=64)
+    key = rng.key(5)
+    instances = sample_instances(ROCKS, key, jnp.arange(3))
+    full = run_episodes(key, ROCKS, instances, config)
+    padded = episode_runner(ROCKS, config.validate(ROCKS))(
+        key, jnp.asarray([0, -1, 2], jnp.int32), instances)
+    assert int(padded.steps[1]) == 0 and (np.asarray(padded.actions[1]) == -1).all()
+    for e in (0, 2):
+        np.testing.assert_array_equal(full.actions[e], padded.actions[e])
+
+
+@pytest.mark.parametrize("episodes,batch,workers", [(50, 7, 2), (50, 8, 1), (1000, 8, 2),
+                                                     (5, 8, 3), (1, 1, 2), (13, 4, 4)])
+def test_chunks_cover_the_episodes_and_shrink_towards_the_end(episodes, batch, workers):
+    sizes = chunk_sizes(episodes, batch, workers)
+    assert sum(sizes) == episodes and all(1 <= s <= batch for s in sizes)
+    if workers == 1:
+        assert sizes[:-1] == [batch] * (len(sizes) - 1)
+    else:
+        assert sizes == sorted(sizes, reverse=True)
+        # the last 2 * workers chunks together hold at most about one full chunk per worker
+        assert sum(sizes[-2 * workers:]) <= workers * batch
+
+
+def test_chunks_of_any_size_give_the_same_episodes():
+    config = PlannerConfig(num_simulations=64)
+    one = evaluate(ROCKS, config, seed=3, episodes=5, batch=1, progress=False)
+    # batch 4: a chunk of 4 then one of 1 in 3 padding slots
+    four = evaluate(ROCKS, config, seed=3, episodes=5, batch=4, progress=False)
+    np.testing.assert_array_equal(one.results.actions, four.results.actions)
+    np.testing.assert_array_equal(one.results.discounted_return,
+                                  four.results.discounted_return)
 
 
 def test_episode_bookkeeping_is_consistent():
