@@ -3,7 +3,7 @@
 Prints, per simulation count: compile seconds, simulations/s of one search (one real step of
 one episode), of 64 searches mapped one at a time (lanes=1, the CPU default) and vmapped
 together (lanes=64), the tree's bytes, and the particle-update time at the same number of
-particles. Run: `python benchmarks/throughput.py [--sims 10 12 15] [--repeats 3]`.
+particles; then the time of one rollout from the root, the bulk of a simulation. Run: `python benchmarks/throughput.py [--sims 10 12 15] [--repeats 3]`.
 Use `pomcp-jax run --workers 2` for the multi-process figure (a whole-run measurement).
 """
 
@@ -18,7 +18,7 @@ from _timing import compile_and_best, paper_12x4, peak_rss_mib, pin_to_one_core,
 
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig
-from pomcp_jax.search import search
+from pomcp_jax.search import rollout, search
 
 
 def batched_search_fn(domain, config, lanes: int, batch: int = 64):
@@ -52,6 +52,22 @@ def particle_update_fn(domain, num: int):
     return jax.jit(functools.partial(belief.update, domain=domain, instance=instance,
                                      particles=particles, action=action, obs=obs,
                                      summary=summary, real_state=state))
+
+
+def rollouts_fn(domain, count: int):
+    """`count` legal rollouts from the first real state, one after another (depth 0)."""
+    config = PlannerConfig(num_simulations=1).validate(domain)
+    key = rng.key(0)
+    instance = domain.sample_instance(key)
+    state = domain.sample_state(rng.fold_in(key, 1), instance)
+
+    def total(k):
+        def one(i, acc):
+            return acc + rollout(rng.fold_in(k, i), domain, config, instance, state, None,
+                                 jnp.int32(0), jnp.bool_(False))
+        return jax.lax.fori_loop(0, count, one, jnp.float32(0))
+
+    return jax.jit(total), config.max_depth
 
 
 def tree_bytes(domain, sims: int) -> int:
@@ -92,6 +108,12 @@ def main() -> None:
         print(f"{sims:>6} {compile_s:>9.2f} {sims / one:>16,.0f} {rates[0]:>11,.0f} "
               f"{rates[1]:>12,.0f} {tree_bytes(domain, sims) / 2**20:>9.2f} "
               f"{update * 1e3:>10.2f} {peak_rss_mib():>12.0f}")
+    count = 20_000
+    fn, horizon = rollouts_fn(domain, count)
+    _, t = compile_and_best(fn, rng.key(3), repeats=args.repeats)
+    # from the start, a random legal walk almost never exits east within the horizon
+    print(f"one rollout from the root: {t / count * 1e6:.2f} us, "
+          f"{t / count / horizon * 1e9:.1f} ns per step of its {horizon}-step horizon")
 
 
 if __name__ == "__main__":

@@ -106,8 +106,8 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
         rounded up to a multiple of the device count.
       workers: processes to spread the chunks over, each pinned to one core. On CPU, XLA
         runs one executable on one thread even with several host devices, so processes are
-        how a run uses every core (measured on 2 cores at 2^12 simulations: 488k-513k
-        simulations/s with 2 workers on 50 episodes, 301k with one, pinned, on 32).
+        how a run uses every core (measured on 2 cores at 2^12 simulations, 50 episodes:
+        514k-615k simulations/s with 2 workers, 287k-297k with one, pinned).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
