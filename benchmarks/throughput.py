@@ -3,7 +3,8 @@
 Prints, per simulation count: compile seconds, simulations/s of one search (one real step of
 one episode), of 64 searches mapped one at a time (lanes=1, the CPU default) and vmapped
 together (lanes=64), the tree's bytes, and the particle-update time at the same number of
-particles; then the time of one rollout from the root, the bulk of a simulation. Run: `python benchmarks/throughput.py [--sims 10 12 15] [--repeats 3]`.
+particles; then the time of one rollout from the root, the bulk of a simulation.
+Run: `python benchmarks/throughput.py [--sims 10 12 15] [--repeats 3]`.
 Use `pomcp-jax run --workers 2` for the multi-process figure (a whole-run measurement).
 """
 

@@ -186,9 +186,10 @@ def episode_runner(domain: Domain, config: PlannerConfig, lanes: int | None = No
     """The jitted `(seed_key, indices int32[E], instances[E]) -> EpisodeResult[E]`.
 
     An index of -1 marks a padding slot: nothing is played there (its result is
-    meaningless), so padding a batch to a fixed size costs no search. Episodes run `lanes` at a time (vmapped) in a loop on each device; with more than one
-    device the episode axis is sharded over a 1-D mesh, so E must be a multiple of the
-    device count (`run_episodes` and `evaluate` pad for you).
+    meaningless), so padding a batch to a fixed size costs no search. Episodes run `lanes`
+    at a time (vmapped) in a loop on each device; with more than one device the episode axis
+    is sharded over a 1-D mesh, so E must be a multiple of the device count (`run_episodes`
+    and `evaluate` pad for you).
     """
     devices = jax.devices()
     fn = functools.partial(_run_batch, domain, config, lanes or default_lanes())

@@ -154,10 +154,9 @@ def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:
     """
     sizes, left = [], episodes
     while left:
-        size = batch if workers == 1 else max(1, min(batch, math.ceil(left / (2 * workers))))
-        size = min(size, left)
-        sizes.append(size)
-        left -= size
+        share = left if workers == 1 else math.ceil(left / (2 * workers))
+        sizes.append(min(batch, share))
+        left -= sizes[-1]
     return sizes
 
 
