@@ -28,12 +28,18 @@ def pin_to_one_core(enabled: bool = True) -> str:
     return f"pinned to core {core}"
 
 
+def first_step(domain, seed: int = 0):
+    """(instance, real state) of the domain's first real step for `seed`."""
+    key = rng.key(seed)
+    instance = domain.sample_instance(key)
+    return instance, domain.sample_state(rng.fold_in(key, 1), instance)
+
+
 def root_search_fn(domain, config: PlannerConfig, seed: int = 0):
     """(jitted `key -> tree` over the domain's first real step, its root particles)."""
     config = config.validate(domain)
     key = rng.key(seed)
-    instance = domain.sample_instance(key)
-    state = domain.sample_state(rng.fold_in(key, 1), instance)
+    instance, state = first_step(domain, seed)
     particles = domain.initial_belief(rng.fold_in(key, 2), instance, config.num_particles)
     summary = domain.initial_summary(instance)
     fn = jax.jit(lambda k: search(k, domain, config, instance, particles, state, summary))

@@ -15,7 +15,14 @@ import functools
 
 import jax
 import jax.numpy as jnp
-from _timing import compile_and_best, paper_12x4, peak_rss_mib, pin_to_one_core, root_search_fn
+from _timing import (
+    compile_and_best,
+    first_step,
+    paper_12x4,
+    peak_rss_mib,
+    pin_to_one_core,
+    root_search_fn,
+)
 
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig
@@ -58,9 +65,7 @@ def particle_update_fn(domain, num: int):
 def rollouts_fn(domain, count: int):
     """`count` legal rollouts from the first real state, one after another (depth 0)."""
     config = PlannerConfig(num_simulations=1).validate(domain)
-    key = rng.key(0)
-    instance = domain.sample_instance(key)
-    state = domain.sample_state(rng.fold_in(key, 1), instance)
+    instance, state = first_step(domain)
 
     def total(k):
         def one(i, acc):
