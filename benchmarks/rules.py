@@ -5,11 +5,13 @@ paper's rules as prior) side by side in one process, alternating the variants so
 machine noise hits them alike, and reports best-of-N times and the ratios to plain POMCP.
 
 A prior changes the tree it guides (at 2^15 the paper's rules make descents deeper, and a
-descent step costs more than a rollout step), so "compiled" mixes the cost of the rules with
-the cost of a different search. "unapplied" computes every node's summary, features and mask
-exactly as "compiled" does but discards the mask at run time: the same tree as plain POMCP,
-so its ratio is the cost of the rules machinery alone. The mean descent length (tree edges
-per simulation) is printed beside each variant.
+descent step costs more than a rollout step), so an applied prior mixes the cost of the rules with
+the cost of a different search. Each form (`--prior-form`: visits, puct, unprune) runs twice:
+applied, and as FORM:off, which computes every node's summary, features, mask and prior
+score exactly as FORM does but discards the mask at run time: the same tree as plain
+POMCP, so its ratio is the cost of that form's machinery alone. "root" is the visits form at
+the root only (the authors' scope).
+The mean descent length (tree edges per simulation) is printed beside each variant.
 Run: `python benchmarks/rules.py [--sims 12 15] [--clingo-sims 10 12] [--repeats 7]`.
 """
 
@@ -30,23 +32,33 @@ from pomcp_jax.config import PlannerConfig, RulePrior
 RULES = str(Path(__file__).resolve().parent.parent / "rules" / "rocksample_paper.lp")
 
 
+# name -> (engine, prior form, prior depth) of the paper's rules; NAME:off is NAME with the
+# mask discarded at run time (the cost of that form's machinery on plain POMCP's tree)
+RULED = {"visits": ("compiled", "visits", None), "puct": ("compiled", "puct", None),
+         "unprune": ("compiled", "unprune", None), "root": ("compiled", "visits", 0),
+         "clingo": ("clingo", "visits", None)}
+FORMS = ("visits:off", "visits", "puct:off", "puct", "unprune:off", "unprune", "root")
+
+
 def variant(domain, sims: int, name: str) -> PlannerConfig:
-    """"plain" (legal knowledge), "unapplied", or the paper's rules through engine `name`."""
+    """"plain" (legal knowledge), or the paper's rules as RULED[name] (":off" unapplied)."""
     if name == "plain":
         return PlannerConfig(num_simulations=sims)
-    engine = "compiled" if name == "unapplied" else name
+    base, _, off = name.partition(":")
+    engine, form, depth = RULED[base]
     prior = RulePrior.from_file(RULES, domain.signature, domain.num_actions, engine)
-    if name == "unapplied":
+    if off:
         # False at run time (no more than 100 % of the rocks are sampled), so XLA cannot
         # fold the mask away; elementwise over the actions, like `prior.suggested_actions`,
         # so that XLA fuses it as it fuses the applied mask.
         rules = prior.fn
 
         def unapplied(f):
-            mask, off = rules(f), f["num_sampled"] > 100
-            return jax.numpy.stack([mask[a] & off for a in range(domain.num_actions)])
+            mask, never = rules(f), f["num_sampled"] > 100
+            return jax.numpy.stack([mask[a] & never for a in range(domain.num_actions)])
         prior = RulePrior(unapplied, "unapplied")
-    return PlannerConfig(num_simulations=sims, tree_knowledge="rules", rules=prior)
+    return PlannerConfig(num_simulations=sims, tree_knowledge="rules", rules=prior,
+                         prior_form=form, prior_depth=depth)
 
 
 def descent_length(tree) -> float:
@@ -86,7 +98,7 @@ def main() -> None:
           f"{'vs plain':>8} {'descent':>7}")
     for log2 in sorted(set(args.sims) | set(args.clingo_sims)):
         sims = 2 ** log2
-        names = (["plain"] + (["unapplied", "compiled"] if log2 in args.sims else [])
+        names = (["plain"] + (list(FORMS) if log2 in args.sims else [])
                  + (["clingo"] if log2 in args.clingo_sims else []))
         fns = {}
         for name in names:

@@ -19,6 +19,9 @@ DOMAINS: dict[str, tuple[str, str, dict[str, str]]] = {
     }),
     "battery": ("domains.battery", "Battery", {
         "length": "path length L (default 35)",
+        "guess_rounding": "guess(L,V) as floor(P(level >= L)) (cumulative, default) or as the "
+                          "sum of the floored per-level percentages (per-level, the authors' "
+                          "host program)",
     }),
     "tiger": ("domains.tiger", "Tiger", {}),
 }

@@ -23,8 +23,12 @@ Decisions where SPEC.md leaves room (each pinned by a test):
 - `dist_next` counts stations strictly ahead (position > pos): standing on a station, the
   feature is the distance to the following one, or to the goal if there is none.
 - `guess(L)` is P(level >= L) rounded as floor(10 p + 1e-4) * 10 so that p = 0.7 computed in
-  float32 reads 70, not 60. (The authors' code instead summed per-level floored percentages,
-  which under-reports; SPEC.md's definition is used.)
+  float32 reads 70, not 60 (`guess_rounding="cumulative"`, the default). The authors' host
+  program instead sums the floored percentages of the levels >= L
+  (`guess_rounding="per-level"`), which under-reports by up to 10 points per level the
+  belief spreads over. Rule files learned on the authors' planner were learned on that
+  reading, and their published rules plan as the authors' planner does only with it
+  (docs/results.md, "The authors' Battery rules").
 - `preferred_actions` (the domain has no classic "smart" knowledge): with
   risk = P(level < dist_next + K), the chance that the charge cannot cover the next stop and
   the one after, recharge is preferred at a station when risk > 0.1; check is preferred when
@@ -58,6 +62,7 @@ CHECK_COST, STEP_COST, RECHARGE_COST = -0.1, -0.1, -3.0
 EMPTY_PENALTY, WRONG_RECHARGE_PENALTY, GOAL_REWARD = -100.0, -100.0, 100.0
 
 PERCENTS = tuple(range(0, 101, 10))
+GUESS_ROUNDINGS = ("cumulative", "per-level")
 
 
 def _sensor_table() -> np.ndarray:
@@ -111,9 +116,11 @@ def _normalised(probs: jax.Array, fallback: jax.Array) -> jax.Array:
 
 @dataclasses.dataclass(frozen=True)
 class Battery:
-    """The battery domain with path length `length` (L). Hashable: static under `jit`."""
+    """The battery domain with path length `length` (L) and the `guess_rounding` of the
+    feature map (see the module docstring). Hashable: static under `jit`."""
 
     length: int = 35
+    guess_rounding: str = "cumulative"
 
     name: ClassVar[str] = "battery"
     num_actions: ClassVar[int] = 3
@@ -134,11 +141,16 @@ class Battery:
         if length < 1:
             raise ValueError(f"battery: path length must be at least 1, got {length}")
         object.__setattr__(self, "length", int(length))
+        if self.guess_rounding not in GUESS_ROUNDINGS:
+            raise ValueError(f"battery: unknown guess rounding {self.guess_rounding!r}; "
+                             f"choose from {', '.join(GUESS_ROUNDINGS)}")
 
     @classmethod
-    def from_options(cls, length: int | None = None) -> Battery:
-        """The domain from CLI options (None = default L = 35). ValueError if L < 1."""
-        return cls() if length is None else cls(length=length)
+    def from_options(cls, length: int | None = None, guess_rounding: str | None = None
+                     ) -> Battery:
+        """The domain from CLI options (None = the default). ValueError if L < 1."""
+        options = {"length": length, "guess_rounding": guess_rounding}
+        return cls(**{k: v for k, v in options.items() if v is not None})
 
     @property
     def signature(self) -> Signature:
@@ -321,11 +333,15 @@ class Battery:
 
     def features(self, summary: BatterySummary, state: BatteryState,
                  instance: BatteryInstance) -> Features:
-        """`guess: int32[11]` (P(level >= L) as floor(10 p) * 10), `dist_next: int32[]`,
-        `at_station: bool[]`."""
+        """`guess: int32[11]` (P(level >= L) as a percentage, rounded by `guess_rounding`),
+        `dist_next: int32[]`, `at_station: bool[]`."""
         chex.assert_shape(summary.level_probs, (NUM_LEVELS,))
-        at_least = jnp.cumsum(summary.level_probs[::-1])[::-1]
-        guess = jnp.clip(jnp.floor(10 * at_least + 1e-4), 0, 10).astype(jnp.int32) * 10
+        if self.guess_rounding == "cumulative":
+            at_least = jnp.cumsum(summary.level_probs[::-1])[::-1]
+            guess = jnp.clip(jnp.floor(10 * at_least + 1e-4), 0, 10).astype(jnp.int32) * 10
+        else:
+            tenths = jnp.floor(10 * summary.level_probs + 1e-4).astype(jnp.int32) * 10
+            guess = jnp.clip(jnp.cumsum(tenths[::-1])[::-1], 0, 100)
         return {
             "guess": guess,
             "dist_next": self._dist_next(state.pos, instance),

@@ -8,10 +8,13 @@ from collections.abc import Callable
 
 import jax
 
+from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.domain import Domain, Features
 
 TREE_KNOWLEDGE = ("pure", "legal", "preferred", "rules")
 ROLLOUT_KNOWLEDGE = ("pure", "legal", "preferred")
+
+PRIOR_FORM_DEFAULT = "visits"
 
 RuleFn = Callable[[Features], jax.Array]  # features -> bool[A]
 
@@ -73,9 +76,16 @@ class PlannerConfig:
         (legal + the domain's smart prior) or "rules" (legal + the rule prior).
       rollout_knowledge: "pure", "legal" or "preferred" (uniform over that set).
       exploration: the UCB constant c; None means the domain's reward range.
-      prior_count: N(ha) given to each suggested action of a new node.
-      prior_value: V(ha) given to it; None means c (the paper's choice for rules; the classic
-        code used 1 for preferred actions, which measured far worse here).
+      prior_form: how the tree prior acts (see `pomcp_jax.action_selection`): "visits"
+        (the paper's pseudo-visits), "puct" (an exploration bonus) or "unprune"
+        (progressive unpruning).
+      prior_count: "visits": N(ha) given to each suggested action of a new node; "puct":
+        the extra weight of a suggested action in pi; "unprune": the visits of a node
+        before its unsuggested actions join.
+      prior_value: "visits": V(ha) given to a suggested action; None means c (the paper's
+        choice for rules). Unused by the other forms.
+      prior_depth: the deepest nodes that get the prior: 0 the root only (the authors'
+        code), d nodes up to d edges below the root, None every node.
       rules: the rule prior (required for tree_knowledge="rules").
       max_depth: simulation horizon (tree + rollout steps); None means domain.max_steps.
       record_features: keep the root features of every real step in the episode record.
@@ -86,8 +96,10 @@ class PlannerConfig:
     tree_knowledge: str = "legal"
     rollout_knowledge: str = "legal"
     exploration: float | None = None
+    prior_form: str = PRIOR_FORM_DEFAULT
     prior_count: float = 10.0
     prior_value: float | None = None
+    prior_depth: int | None = None
     rules: RulePrior | None = None
     max_depth: int | None = None
     record_features: bool = False
@@ -108,8 +120,14 @@ class PlannerConfig:
             raise ValueError("tree knowledge 'rules' needs a rules function (--rules FILE)")
         if self.tree_knowledge == "rules" and domain.signature is None:
             raise ValueError(f"domain {domain.name!r} has no feature map, so no rules")
+        if self.prior_form not in PRIOR_FORMS:
+            raise ValueError(f"unknown prior form {self.prior_form!r}; "
+                             f"choose from {', '.join(PRIOR_FORMS)}")
         if self.prior_count < 0:
             raise ValueError(f"prior count must be >= 0, got {self.prior_count}")
+        if self.prior_depth is not None and self.prior_depth < 0:
+            raise ValueError(f"prior depth must be >= 0 (0 = the root only), "
+                             f"got {self.prior_depth}")
         if self.max_depth is not None and self.max_depth < 1:
             raise ValueError(f"max depth must be >= 1, got {self.max_depth}")
         if self.exploration is not None and self.exploration < 0:
@@ -129,10 +147,26 @@ class PlannerConfig:
         )
 
     @property
+    def has_tree_prior(self) -> bool:
+        return self.tree_knowledge in ("preferred", "rules")
+
+    @property
+    def prior_below_root(self) -> bool:
+        """Whether nodes other than the root get the tree prior."""
+        return self.has_tree_prior and self.prior_depth != 0
+
+    @property
+    def pseudo_visits(self) -> tuple[float, float]:
+        """(N, V) the statistics of a suggested action start from: the prior's under the
+        "visits" form, (0, 0) under the forms that keep the statistics real."""
+        if self.prior_form == "visits":
+            return self.prior_count, self.prior_value
+        return 0.0, 0.0
+
+    @property
     def needs_node_summaries(self) -> bool:
         """Whether a search keeps a belief summary per node (for priors or rollouts)."""
-        return (self.tree_knowledge in ("preferred", "rules")
-                or self.rollout_knowledge == "preferred")
+        return self.prior_below_root or self.rollout_knowledge == "preferred"
 
     def describe(self) -> dict:
         """A JSON-ready view (the rules function by name)."""

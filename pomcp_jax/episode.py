@@ -20,10 +20,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from pomcp_jax import belief, prior, rng
+from pomcp_jax.action_selection import best_action
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain, Instance
 from pomcp_jax.search import search
-from pomcp_jax.tree import best_action
 
 _INSTANCE_TAG = 0x1A2B3C4D
 

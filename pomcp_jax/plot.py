@@ -19,7 +19,7 @@ import textwrap
 
 import numpy as np
 
-from pomcp_jax.sweep import parse_number, read_results
+from pomcp_jax.sweep import PRIOR_KEYS, parse_number, read_results
 
 Z95 = 1.959963984540054
 X_CANDIDATES = ("sims", "particles", "size", "length", "rocks", "fraction", "prior_value",
@@ -28,6 +28,9 @@ LOG2_AXES = ("sims", "particles")
 # Settings that never split a series: they are the sample (seed) or follow from others.
 NOT_SERIES = ("cell", "sweep", "seed", "rules", "rules_id", "fingerprint", "fixed", "traces",
               "first_episode")
+# What an empty prior setting of a rule row means (a sweep leaves the defaults empty).
+UNSET_SHOWN = {"prior_depth": "all", "prior_value": "c"}
+PAIR_IGNORED = ("knowledge", "rules", "rules_id", *PRIOR_KEYS)
 LABELS = {"sims": "simulations per step (= particles)", "particles": "particles",
           "size": "grid size N", "length": "path length L",
           "fraction": "fraction of the training examples used",
@@ -79,7 +82,18 @@ def varying(rows: list[dict]) -> list[str]:
     if not rows:
         return []
     return [k for k in settings_of(rows)
-            if k not in NOT_SERIES and len({r[k] for r in rows}) > 1]
+            if k not in NOT_SERIES and len({r[k] for r in rows if _applies(r, k)}) > 1]
+
+
+def _applies(row: dict, setting: str) -> bool:
+    """Whether `setting` means anything for `row`: the prior's settings do not for knowledge
+    without a tree prior, nor the prior value for forms other than visits (the sweep leaves
+    them empty there)."""
+    if setting not in PRIOR_KEYS:
+        return True
+    if row.get("knowledge") in ("pure", "legal"):
+        return False
+    return setting != "prior_value" or row.get("prior_form") in ("visits", "")
 
 
 def choose_x(rows: list[dict], meta: dict) -> str:
@@ -94,7 +108,8 @@ def choose_x(rows: list[dict], meta: dict) -> str:
 
 
 def _series_key(row: dict, x: str, splits: list[str]) -> str:
-    parts = [row[k] if k == "knowledge" else f"{k}={row[k]}" for k in splits if k != x]
+    parts = [row[k] if k == "knowledge" else f"{k}={row[k] or UNSET_SHOWN.get(k, '')}"
+             for k in splits if k != x and _applies(row, k)]
     return ", ".join(parts) or "all"
 
 
@@ -138,16 +153,17 @@ def _order(label: str) -> tuple:
 
 
 def _pair_key(row: dict, x: str, splits: list[str]) -> tuple:
-    """What must match for two rows to be paired: everything but knowledge."""
+    """What must match for two rows to be paired: everything but the knowledge and the
+    settings of its prior (a legal row pairs with the rule rows of every prior form)."""
     return tuple(row[k] for k in [x, "seed", "first_episode", "episodes", *splits]
-                 if k in row and k != "knowledge")
+                 if k in row and k not in PAIR_IGNORED)
 
 
 def paired_differences(rows: list[dict], x: str, baseline: str,
                        metric: str = "discounted_returns") -> dict:
     """{(label, x): (diffs[n], baseline returns[n])} pairing each row with the baseline row
     that differs from it only in knowledge (same seed and episodes: same instances)."""
-    splits = [k for k in varying(rows) if k not in (x, "knowledge")]
+    splits = [k for k in varying(rows) if k != x]
     base = {_pair_key(r, x, splits): r for r in rows if r["knowledge"] == baseline}
     if not base:
         have = sorted({r["knowledge"] for r in rows})
@@ -198,8 +214,9 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
     baseline (mean and 95 % CI), the numbers docs/results.md quotes."""
     pairs = ({} if baseline is None or not any(r["knowledge"] == baseline for r in rows)
              else paired_differences(rows, x, baseline))
+    at_limit = _at_step_limit(rows, x)
     lines = [(f"| {x} | knowledge | n | mean ± std | 95 % CI | paired diff vs {baseline} "
-             "(95 % CI) |"), "|---|---|---|---|---|---|"]
+             "(95 % CI) | at step limit |"), "|---|---|---|---|---|---|---|"]
     for series in return_series(rows, x):
         for p in series.points:
             half = ci95_half_width(p.std, p.n)
@@ -210,8 +227,21 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
                 diff = f"{d.mean():+.2f} ({d.mean() - dh:+.2f}, {d.mean() + dh:+.2f})"
             lines.append(f"| {_fmt_x(p.x)} | {series.label} | {p.n} | {p.center:.2f} ± "
                          f"{p.std:.2f} | ({p.center - half:.2f}, {p.center + half:.2f}) | "
-                         f"{diff} |")
+                         f"{diff} | {at_limit.get((series.label, p.x), '')} |")
     return "\n".join(lines)
+
+
+def _at_step_limit(rows: list[dict], x: str) -> dict[tuple[str, float], int]:
+    """{(series, x): episodes that ran to the simulation horizon, the real step limit}."""
+    splits = [k for k in varying(rows) if k != x]
+    out: dict[tuple[str, float], int] = {}
+    for row in rows:
+        if not row.get("steps") or not row.get("resolved"):
+            continue
+        limit = json.loads(row["resolved"]).get("max_depth")
+        key = (_series_key(row, x, splits), parse_number(row[x]))
+        out[key] = out.get(key, 0) + int((_returns(row, "steps") >= limit).sum())
+    return out
 
 
 def _fmt_x(x: float) -> str:

@@ -1,8 +1,8 @@
 """Knowledge: which actions a node may select, which it suggests, and what rollouts draw from.
 
 This is the only place where the rule prior touches the search: a node's suggested actions
-are `rules(features(summary, state)) & legal`, and each starts at (prior_count, prior_value)
-(the paper's soft bias). Unsuggested legal actions keep N(ha) = 0, so they are still tried.
+are `rules(features(summary, state)) & legal` when the node lies within the prior's scope
+(`PlannerConfig.prior_depth`); how they steer the descent is `pomcp_jax.action_selection`'s.
 """
 
 from __future__ import annotations
@@ -34,6 +34,19 @@ def suggested_actions(domain: Domain, config: PlannerConfig, state: State,
         # masks into scalars instead of materializing them (see `tree._packed`)
         return jnp.stack([rules[a] & legal[a] for a in range(domain.num_actions)])
     return jnp.zeros((domain.num_actions,), bool)
+
+
+def node_suggested_actions(domain: Domain, config: PlannerConfig, state: State,
+                           summary: Summary | None, instance: Instance, depth: jax.Array
+                           ) -> jax.Array:
+    """bool[A]: the suggested actions of a new node `depth` (int32[]) edges below the root;
+    all False outside the prior's scope."""
+    if not config.prior_below_root:
+        return jnp.zeros((domain.num_actions,), bool)
+    suggested = suggested_actions(domain, config, state, summary, instance)
+    if config.prior_depth is None:
+        return suggested
+    return suggested & (depth <= config.prior_depth)
 
 
 def rollout_actions(domain: Domain, knowledge: str, state: State, summary: Summary,

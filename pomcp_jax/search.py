@@ -14,9 +14,10 @@ import jax
 import jax.numpy as jnp
 
 from pomcp_jax import prior, rng
+from pomcp_jax.action_selection import descend_action
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain, Instance, State, Summary
-from pomcp_jax.tree import UNVISITED, Tree, add_root, backup, empty_tree, expand, ucb_action
+from pomcp_jax.tree import UNVISITED, Tree, add_root, backup, empty_tree, expand
 
 
 @chex.dataclass(frozen=True)
@@ -56,7 +57,7 @@ def search(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instan
     capacity = config.num_simulations + 1
     tree = empty_tree(capacity, domain.num_actions, domain.num_observations)
     root_prior = prior.suggested_actions(domain, config, root_state, root_summary, instance)
-    tree = add_root(tree, root_prior, config.prior_count, config.prior_value)
+    tree = add_root(tree, root_prior, *config.pseudo_visits)
     summaries = None
     if config.needs_node_summaries:
         summaries = jax.tree_util.tree_map(
@@ -97,7 +98,8 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     def descend(d: _Descent) -> _Descent:
         node = jnp.where(d.depth == 0, 0, d.child)
         allowed = prior.allowed_actions(domain, config.tree_knowledge, d.state, instance)
-        action = ucb_action(d.keys[0], d.tree, node, allowed, config.exploration)
+        action = descend_action(d.keys[0], d.tree, node, allowed, config.exploration,
+                                config.prior_form, config.prior_count)
         state, obs, reward, done = domain.step(d.keys[1], d.state, action, instance)
         return _Descent(
             tree=d.tree, summaries=d.summaries, state=state, parent_state=d.state, node=node,
@@ -112,9 +114,10 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     is_new = leaf.child == UNVISITED
     if summaries is not None:
         summaries, summary = _add_summary(domain, instance, leaf)
-    leaf_prior = prior.suggested_actions(domain, config, leaf.state, summary, instance)
-    tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, config.prior_count,
-                  config.prior_value, is_new)
+    leaf_prior = prior.node_suggested_actions(domain, config, leaf.state, summary, instance,
+                                              leaf.depth)
+    tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, *config.pseudo_visits,
+                  is_new)
     # Never true (visit counts are >= 0), but read after the expansion: so the new node's
     # prior, which reads the leaf state, is computed before the rollout updates that state
     # in place; otherwise XLA copies the leaf state for the rollout every simulation.

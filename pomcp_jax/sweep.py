@@ -22,7 +22,8 @@ Config format (see experiments/README.md):
     [sweep]   name, kind ("evaluate" | "learn"), description, figure
     [domain]  name and fixed domain options (size, rocks, half_efficiency, layout, length)
     [planner] fixed planner settings (sims, particles, knowledge, rollout_knowledge,
-              prior_count, prior_value, exploration, max_depth, rules_engine)
+              prior_form, prior_count, prior_value, prior_depth, exploration, max_depth,
+              rules_engine)
     [run]     episodes, first_episode, seed, batch
     [rules]   NAME = "file.lp" or NAME = {learn recipe}; knowledge "rules:NAME" uses it
     [traces]  / [learn]  the learning step (learn sweeps and learned rule sets)
@@ -48,19 +49,23 @@ import tomllib
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from domains import DOMAINS
 from pomcp_jax import shipped
+from pomcp_jax.config import PRIOR_FORM_DEFAULT
 from pomcp_jax.progress import Progress
 
 KINDS = ("evaluate", "learn")
 TABLES = ("sweep", "domain", "planner", "run", "rules", "traces", "learn", "grid", "plot",
           "quick")
-DOMAIN_OPTIONS = {"rocksample": ("layout", "size", "rocks", "half_efficiency"),
-                  "battery": ("length",), "tiger": ()}
-PLANNER_KEYS = ("sims", "particles", "knowledge", "rollout_knowledge", "prior_count",
-                "prior_value", "exploration", "max_depth", "rules_engine")
+DOMAIN_OPTIONS = {name: tuple(options) for name, (_, _, options) in DOMAINS.items()}
+PLANNER_KEYS = ("sims", "particles", "knowledge", "rollout_knowledge", "prior_form",
+                "prior_count", "prior_value", "prior_depth", "exploration", "max_depth",
+                "rules_engine")
+PRIOR_KEYS = ("prior_form", "prior_count", "prior_value", "prior_depth")
 RUN_KEYS = ("episodes", "first_episode", "seed", "batch")
 PLANNER_DEFAULTS = {"sims": 4096, "particles": None, "knowledge": "legal",
-                    "rollout_knowledge": "legal", "prior_count": 10.0, "prior_value": None,
+                    "rollout_knowledge": "legal", "prior_form": PRIOR_FORM_DEFAULT,
+                    "prior_count": 10.0, "prior_value": None, "prior_depth": None,
                     "exploration": None, "max_depth": None, "rules_engine": "compiled"}
 RUN_DEFAULTS = {"episodes": 50, "first_episode": 0, "seed": 0, "batch": None}
 # The learning step: traces are generated once per recipe, then `learn` runs on them.
@@ -139,8 +144,9 @@ class Sweep:
                     "seed")
         else:
             keys = ("domain", *DOMAIN_OPTIONS[self.domain], "sims", "particles", "knowledge",
-                    "rules", "rules_id", "rollout_knowledge", "prior_count", "prior_value",
-                    "exploration", "max_depth", "rules_engine", "seed", "episodes",
+                    "rules", "rules_id", "rollout_knowledge", "prior_form", "prior_count",
+                    "prior_value", "prior_depth", "exploration", "max_depth", "rules_engine",
+                    "seed", "episodes",
                     "first_episode")
         return keys
 
@@ -168,7 +174,9 @@ class Sweep:
         """Every cell of the grid, in grid order (the last axis varies fastest)."""
         names = self.axes
         values = [v for _, v in self.grid]
-        return [self._cell(dict(zip(names, combo))) for combo in itertools.product(*values)]
+        cells = (self._cell(dict(zip(names, combo))) for combo in itertools.product(*values))
+        # Points that differ only in settings their knowledge ignores are one cell, run once.
+        return list({cell.id: cell for cell in cells}.values())
 
     def _cell(self, point: dict) -> Cell:
         s = {**self.fixed, **point}
@@ -185,6 +193,10 @@ class Sweep:
             s["knowledge"] = "rules:" + rules
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
+        if knowledge in ("pure", "legal"):
+            s.update(dict.fromkeys(PRIOR_KEYS))
+        elif s["prior_form"] != "visits":
+            s["prior_value"] = None
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})
 
@@ -222,8 +234,11 @@ class Cell:
 
 
 def normalized(settings: dict) -> dict:
-    """10 and 10.0 are the same setting, hence the same cell and the same fingerprint."""
+    """10 and 10.0 are the same setting, hence the same cell and the same fingerprint; a
+    prior depth of "all" (TOML has no null) is None, the prior at every node."""
     out = dict(settings)
+    if out.get("prior_depth") == "all":
+        out["prior_depth"] = None
     for key in FLOAT_KEYS:
         if isinstance(out.get(key), int) and not isinstance(out.get(key), bool):
             out[key] = float(out[key])
@@ -684,9 +699,8 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
         num_simulations=s["sims"], num_particles=s["particles"],
         tree_knowledge="rules" if s["rules"] else s["knowledge"],
         rollout_knowledge=s["rollout_knowledge"], exploration=s["exploration"],
-        prior_count=float(s["prior_count"]),
-        prior_value=None if s["prior_value"] is None else float(s["prior_value"]),
-        rules=rules, max_depth=s["max_depth"])
+        rules=rules, max_depth=s["max_depth"],
+        **{k: s[k] for k in PRIOR_KEYS if s[k] is not None})
     evaluation = evaluate(domain, config, seed=s["seed"], episodes=s["episodes"],
                           batch=cell.extra.get("batch"), first_episode=s["first_episode"],
                           workers=context.workers, progress=context.progress)

@@ -14,8 +14,6 @@ import chex
 import jax
 import jax.numpy as jnp
 
-from pomcp_jax import rng
-
 UNVISITED = -1
 
 
@@ -123,41 +121,6 @@ def q_values(tree: Tree, node: jax.Array) -> jax.Array:
     """V(ha) of `node`'s actions, 0 for unvisited ones. float32[A]."""
     n = tree.visits[node]
     return jnp.where(n > 0, tree.return_sum[node] / jnp.maximum(n, 1e-9), 0.0)
-
-
-def ucb_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
-               exploration: float) -> jax.Array:
-    """UCB1 over the `allowed` actions (`bool[A]`) of `node`, random tie-breaks.
-
-    Score `V(ha) + c * sqrt(ln(N(h) + 1) / N(ha))`, +inf for N(ha) = 0. Returns int32[].
-    """
-    log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
-    q, n = q_values(tree, node), tree.visits[node]
-    # One scalar per action, ties included: as vectors (`allowed & (score == _max(score))`)
-    # XLA builds `allowed` as an array of one-element kernels, and a search ran 2.6x slower.
-    score = [jnp.where(allowed[a], jnp.where(
-        n[a] > 0, q[a] + exploration * jnp.sqrt(log_n / jnp.maximum(n[a], 1e-9)), jnp.inf),
-        -jnp.inf) for a in range(n.shape[0])]
-    best = functools.reduce(jnp.maximum, score)
-    return rng.choice(key, jnp.stack([allowed[a] & (s == best) for a, s in enumerate(score)]))
-
-
-def best_action(key: rng.Key, tree: Tree, allowed: jax.Array) -> jax.Array:
-    """The root's greedy action: argmax V(ha) over allowed, visited actions, random ties.
-
-    Falls back to all allowed actions when none was visited (a 1-simulation search with an
-    unlucky terminal edge). Returns int32[].
-    """
-    visited = allowed & (tree.visits[0] > 0)
-    candidates = jnp.where(visited.any(), visited, allowed)
-    value = jnp.where(candidates, q_values(tree, 0), -jnp.inf)
-    return rng.choice(key, candidates & (value == _max(value)))
-
-
-def _max(x: jax.Array) -> jax.Array:
-    """max of a small static vector as a chain of scalar maxima: inside the simulation loop,
-    a reduction is a kernel of its own and splits the UCB step into many (see rng.choice)."""
-    return functools.reduce(jnp.maximum, [x[i] for i in range(x.shape[0])])
 
 
 def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,

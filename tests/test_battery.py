@@ -380,6 +380,30 @@ def test_guess_is_floored_percent_of_level_at_least_and_exact_at_tenths():
     np.testing.assert_array_equal(guess[3], [100, 100, 80, 60, 60, 60, 60, 40, 40, 40, 20])
 
 
+def test_per_level_guess_rounding_sums_floored_level_percentages():
+    # The authors' host: guess(L) = sum over levels >= L of floor10(100 p_level).
+    per_level = Battery(L, guess_rounding="per-level")
+    p = np.zeros((3, 11), np.float32)
+    p[0, [0, 3, 7]] = [0.2, 0.1, 0.7]
+    p[1, [8, 9, 10]] = [0.15, 0.25, 0.6]  # floors 10, 20, 60: sums 90 at L <= 8
+    p[2, 6] = 1.0  # a certain level reads as the cumulative rounding does
+    f = jax.vmap(per_level.features, in_axes=(0, 0, None))(summaries(p), states(0, 5, n=3),
+                                                           INST)
+    guess = np.asarray(f["guess"])
+    np.testing.assert_array_equal(guess[0], [100, 80, 80, 80, 70, 70, 70, 70, 0, 0, 0])
+    np.testing.assert_array_equal(guess[1], [90] * 9 + [80, 60])
+    np.testing.assert_array_equal(guess[2], [100] * 7 + [0] * 4)
+    cumulative = np.asarray(FEATURES(summaries(p), states(0, 5, n=3), INST)["guess"])
+    assert (guess <= cumulative).all() and (guess[1] < cumulative[1]).any()
+
+
+def test_guess_rounding_is_a_domain_option():
+    assert domains.make("battery", guess_rounding="per-level").guess_rounding == "per-level"
+    assert domains.make("battery").guess_rounding == "cumulative"
+    with pytest.raises(ValueError, match="unknown guess rounding 'round'"):
+        Battery(L, guess_rounding="round")
+
+
 def test_guess_of_a_bayes_posterior_reads_exact_tenths():
     """A belief reached by the planner's own update still reads 70 at P = 0.7."""
     prior = np.zeros(11, np.float32)

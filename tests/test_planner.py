@@ -18,6 +18,8 @@ import pytest
 
 import domains
 from pomcp_jax import belief, rng
+from pomcp_jax.action_selection import best_action
+from pomcp_jax.action_selection import ucb1 as ucb_action
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import episode_runner, run_episode, run_episodes, sample_instances
 from pomcp_jax.evaluate import chunk_sizes, evaluate, worker_pool
@@ -26,12 +28,10 @@ from pomcp_jax.tree import (
     UNVISITED,
     add_root,
     backup,
-    best_action,
     discounted_returns,
     empty_tree,
     expand,
     q_values,
-    ucb_action,
 )
 
 TIGER = domains.make("tiger")

@@ -6,29 +6,39 @@ import argparse
 import json
 import os
 
-from pomcp_jax.config import ROLLOUT_KNOWLEDGE, TREE_KNOWLEDGE, PlannerConfig, RulePrior
+from pomcp_jax.action_selection import PRIOR_FORMS
+from pomcp_jax.config import (
+    PRIOR_FORM_DEFAULT,
+    ROLLOUT_KNOWLEDGE,
+    TREE_KNOWLEDGE,
+    PlannerConfig,
+    RulePrior,
+)
 
 
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
     g = parser.add_argument_group("domain")
     g.add_argument("--domain", required=required, choices=("rocksample", "battery", "tiger"),
-                   help="the POMDP")
+                         help="the POMDP")
     g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
                    "classic-11x11")
     g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
     g.add_argument("--rocks", type=int, help="rocksample: number of rocks M")
     g.add_argument("--half-efficiency", type=float, help="rocksample: sensor distance H")
     g.add_argument("--length", type=int, help="battery: path length L")
+    g.add_argument("--guess-rounding", choices=("cumulative", "per-level"),
+                   help="battery: guess(L,V) as floor(P(level >= L)) (cumulative, default) "
+                        "or as the sum of floored per-level percentages (per-level, as the "
+                        "authors' host program computes it)")
 
 
 def domain_from_args(args: argparse.Namespace):
     import domains
 
-    options = {"rocksample": {"layout": args.layout, "size": args.size, "rocks": args.rocks,
-                                  "half_efficiency": args.half_efficiency},
-               "battery": {"length": args.length}, "tiger": {}}[args.domain]
+    known = {name: set(spec[2]) for name, spec in domains.DOMAINS.items()}
+    options = {k: getattr(args, k, None) for k in known[args.domain]}
     given = {k for k, v in vars(args).items() if v is not None}
-    foreign = {"layout", "size", "rocks", "half_efficiency", "length"} & given - set(options)
+    foreign = set().union(*known.values()) & given - set(options)
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
@@ -45,12 +55,41 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--rules-engine", default="compiled", choices=("compiled", "clingo"),
                    help="evaluate rules as compiled arrays (default) or by calling clingo "
                         "at every new node (the paper's slow path)")
-    g.add_argument("--prior-count", type=float, default=10.0,
-                   help="N(ha) of suggested actions (10)")
-    g.add_argument("--prior-value", type=float,
-                   help="V(ha) of suggested actions (default: c, the UCB constant)")
+    add_prior_arguments(g)
     g.add_argument("--exploration", type=float, help="UCB constant c (default: reward range)")
     g.add_argument("--max-depth", type=int, help="simulation horizon (default: domain's)")
+
+
+def add_prior_arguments(group) -> None:
+    """The tree prior's options: form, count, value and depth."""
+    group.add_argument(
+        "--prior-form", default=PRIOR_FORM_DEFAULT, choices=PRIOR_FORMS,
+        help="how suggested actions steer the search: visits (the paper's pseudo-visits), "
+             f"puct (an exploration bonus) or unprune (progressive unpruning); default "
+             f"{PRIOR_FORM_DEFAULT}")
+    group.add_argument(
+        "--prior-count", type=float, default=10.0,
+        help="visits: N(ha) of suggested actions; puct: their extra weight in pi; unprune: "
+             "a node's visits before the other actions join (10)")
+    group.add_argument(
+        "--prior-value", type=float,
+        help="visits: V(ha) of suggested actions (default: c, the UCB constant)")
+    group.add_argument(
+        "--prior-depth", type=_depth, metavar="D",
+        help="the deepest nodes with the prior: 0 = the root only, D = up to D edges below "
+             "it, all = every node (default: all)")
+
+
+def _depth(text: str) -> int | None:
+    if text == "all":
+        return None
+    try:
+        depth = int(text)
+    except ValueError:
+        depth = -1
+    if depth < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0 or 'all', got {text!r}")
+    return depth
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +98,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=0, help="seed of instances and planner (0)")
     g.add_argument("--batch", type=int, help="episodes per jitted call (default: automatic)")
     g.add_argument("--workers", type=int,
-                   help="processes (default: one per core on CPU, 1 on accelerators)")
+                         help="processes (default: one per core on CPU, 1 on accelerators)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -80,8 +119,9 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
     config = PlannerConfig(
         num_simulations=args.sims, num_particles=args.particles,
         tree_knowledge=args.tree_knowledge, rollout_knowledge=args.rollout_knowledge,
-        exploration=args.exploration, prior_count=args.prior_count,
-        prior_value=args.prior_value, rules=rules, max_depth=args.max_depth, **overrides)
+        exploration=args.exploration, prior_form=args.prior_form,
+        prior_count=args.prior_count, prior_value=args.prior_value,
+        prior_depth=args.prior_depth, rules=rules, max_depth=args.max_depth, **overrides)
     return config.validate(domain)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from pomcp_jax.commands._common import (
     add_domain_arguments,
+    add_prior_arguments,
     add_run_arguments,
     rule_prior,
     write_json,
@@ -25,8 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(domain="rocksample", episodes=10)
     parser.add_argument("--rules", help="rule file (default: rules/<domain>_paper.lp)")
     parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
-    parser.add_argument("--prior-count", type=float, default=10.0)
-    parser.add_argument("--prior-value", type=float, help="default: c (the paper)")
+    add_prior_arguments(parser)
     parser.add_argument("--json", metavar="OUT", help="also write both summaries as JSON")
 
 
@@ -42,7 +42,8 @@ def main(args: argparse.Namespace) -> int:
     legal = PlannerConfig(num_simulations=args.sims)
     rules = dataclasses.replace(
         legal, tree_knowledge="rules", rules=rule_prior(rules_path, domain),
-        prior_count=args.prior_count, prior_value=args.prior_value)
+        prior_form=args.prior_form, prior_count=args.prior_count,
+        prior_value=args.prior_value, prior_depth=args.prior_depth)
     workers = args.workers or default_workers()
     runs = {}
     for name, config in (("legal", legal), ("rules", rules)):
