@@ -1,12 +1,15 @@
 """How a node picks the action to descend, and the root the action to play.
 
 POMCP's tree policy is UCB1 (`ucb1`). A tree prior (rule or preferred knowledge) marks some
-actions of a node as suggested (`Tree.prior_mask`) and changes that policy in one of three
+actions of a node as suggested (`Tree.prior_mask`) and changes that policy in one of four
 forms, `PlannerConfig.prior_form`:
 
 - "visits", the paper's: the prior is in the statistics. A suggested action starts with
   N(ha) = prior_count pseudo-visits of value prior_value (written by `tree.add_root` and
   `tree.expand`), which UCB1 and the final choice see like real visits.
+- "mean": pseudo-visits whose value cannot contradict what the search knows: a suggested
+  action counts prior_count extra visits valued at the node's current mean return, in the
+  descent only; the statistics, and so the final choice, hold real simulations only.
 - "puct": the statistics hold real simulations only and the prior is an exploration bonus
   (AlphaGo's PUCT): `Q(ha) + c * pi(a) * sqrt(N(h) + 1) / (1 + N(ha))` with
   `pi(a) = (1 + prior_count * [a suggested]) / sum over legal b of the same`, and an
@@ -31,7 +34,7 @@ import jax.numpy as jnp
 from pomcp_jax import rng
 from pomcp_jax.tree import Tree, q_values
 
-PRIOR_FORMS = ("visits", "puct", "unprune")
+PRIOR_FORMS = ("visits", "mean", "puct", "unprune")
 
 
 def descend_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
@@ -39,6 +42,8 @@ def descend_action(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array
     """The action the descent takes at `node` (int32[]), by the tree policy of `prior_form`."""
     if prior_form == "puct":
         return puct(key, tree, node, allowed, exploration, prior_count)
+    if prior_form == "mean":
+        return mean_visits(key, tree, node, allowed, exploration, prior_count)
     if prior_form == "unprune":
         allowed = unpruned(tree, node, allowed, prior_count)
     return ucb1(key, tree, node, allowed, exploration)
@@ -59,6 +64,21 @@ def ucb1(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
     return _pick(key, allowed, score)
 
 
+def mean_visits(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
+                exploration: float, count: float) -> jax.Array:
+    """UCB1 where each suggested action of `node` has `count` extra visits at the node's
+    mean return (the "mean" form of the module docstring). Returns int32[]."""
+    n, total, suggested = tree.visits[node], tree.return_sum[node], tree.prior_mask[node]
+    actions = range(n.shape[0])
+    mean = _mean(n, total)
+    log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
+    extra = [jnp.where(suggested[a], count, 0.0) for a in actions]
+    score = [jnp.where(allowed[a], _ucb1_score(
+        (total[a] + extra[a] * mean) / jnp.maximum(n[a] + extra[a], 1e-9), n[a] + extra[a],
+        log_n, exploration), -jnp.inf) for a in actions]
+    return _pick(key, allowed, score)
+
+
 def puct(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array, exploration: float,
          weight: float) -> jax.Array:
     """PUCT over the `allowed` actions of `node` with the prior of the module docstring
@@ -71,8 +91,7 @@ def puct(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array, explorat
     prior = [jnp.where(allowed[a], 1.0 + weight * suggested[a].astype(jnp.float32), 0.0)
              for a in actions]
     has_prior = functools.reduce(jnp.logical_or, [allowed[a] & suggested[a] for a in actions])
-    visits, returns = _sum([n[a] for a in actions]), _sum([total[a] for a in actions])
-    mean = jnp.where(visits > 0, returns / jnp.maximum(visits, 1e-9), 0.0)
+    mean = _mean(n, total)
     scale = exploration * sqrt_n / _sum(prior)
     score = [jnp.where(allowed[a], jnp.where(
         has_prior, jnp.where(n[a] > 0, q[a], mean) + scale * prior[a] / (1.0 + n[a]),
@@ -111,6 +130,13 @@ def _pick(key: rng.Key, allowed: jax.Array, score: list[jax.Array]) -> jax.Array
     """A uniformly random allowed action among those of the highest score."""
     best = functools.reduce(jnp.maximum, score)
     return rng.choice(key, jnp.stack([allowed[a] & (s == best) for a, s in enumerate(score)]))
+
+
+def _mean(visits: jax.Array, returns: jax.Array) -> jax.Array:
+    """The mean return of a node from its edge rows (float32[A] each); 0 before any visit."""
+    actions = range(visits.shape[0])
+    n, total = _sum([visits[a] for a in actions]), _sum([returns[a] for a in actions])
+    return jnp.where(n > 0, total / jnp.maximum(n, 1e-9), 0.0)
 
 
 def _sum(xs: list[jax.Array]) -> jax.Array:

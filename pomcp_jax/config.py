@@ -77,9 +77,10 @@ class PlannerConfig:
       rollout_knowledge: "pure", "legal" or "preferred" (uniform over that set).
       exploration: the UCB constant c; None means the domain's reward range.
       prior_form: how the tree prior acts (see `pomcp_jax.action_selection`): "visits"
-        (the paper's pseudo-visits), "puct" (an exploration bonus) or "unprune"
-        (progressive unpruning).
-      prior_count: "visits": N(ha) given to each suggested action of a new node; "puct":
+        (the paper's pseudo-visits), "mean" (pseudo-visits at the node's mean return, in
+        the descent only), "puct" (an exploration bonus) or "unprune" (progressive
+        unpruning).
+      prior_count: "visits", "mean": the pseudo-visits of each suggested action; "puct":
         the extra weight of a suggested action in pi; "unprune": the visits of a node
         before its unsuggested actions join.
       prior_value: "visits": V(ha) given to a suggested action; None means c (the paper's

@@ -11,7 +11,7 @@ import pytest
 
 import domains
 from pomcp_jax import rng
-from pomcp_jax.action_selection import puct, ucb1, unpruned
+from pomcp_jax.action_selection import mean_visits, puct, ucb1, unpruned
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.search import search
 from pomcp_jax.tree import UNVISITED, add_root, empty_tree
@@ -72,7 +72,7 @@ def test_prior_depth_all_marks_every_node_as_the_unscoped_prior():
     np.testing.assert_array_equal(np.asarray(scoped.visits), np.asarray(every.visits))
 
 
-@pytest.mark.parametrize("form", ["puct", "unprune"])
+@pytest.mark.parametrize("form", ["mean", "puct", "unprune"])
 def test_exploration_forms_keep_the_statistics_real(form):
     tree = _search(_config(prior_form=form))
     visits = np.asarray(tree.visits)
@@ -89,7 +89,7 @@ def test_visits_form_adds_exactly_the_pseudo_visits():
     assert real[0].sum() == 400
 
 
-@pytest.mark.parametrize("form", ["visits", "puct", "unprune"])
+@pytest.mark.parametrize("form", ["visits", "mean", "puct", "unprune"])
 def test_a_prior_that_suggests_nothing_is_plain_pomcp(form):
     never = RulePrior(lambda f: jnp.zeros(ROCKS.num_actions, bool), "never")
     legal = _search(PlannerConfig(num_simulations=300))
@@ -144,6 +144,20 @@ def test_puct_without_a_suggestion_is_ucb1():
     for c in (0.1, 1.0, 10.0):
         assert int(puct(rng.key(1), tree, 0, allowed, c, 10.0)) == \
             int(ucb1(rng.key(1), tree, 0, allowed, c))
+
+
+def test_mean_form_values_pseudo_visits_at_the_node_mean():
+    # Node mean 2 (8 over 4 visits); suggested action 0 has Q = 3 over 2 real visits, so
+    # with 10 pseudo-visits at 2 it reads (6 + 20) / 12 over 12 visits. Action 1 (Q = 1,
+    # N = 2) wins at large c (its bonus is larger), action 0 at c = 0.
+    tree = _hand_tree([2.0, 2.0], [6.0, 2.0], 4, [True, False])
+    allowed = jnp.ones(2, bool)
+    log_n = np.log(5.0)
+    q0, q1 = 26.0 / 12.0, 1.0
+    c_equal = (q0 - q1) / (np.sqrt(log_n / 2) - np.sqrt(log_n / 12))
+    pick = lambda c: int(mean_visits(rng.key(0), tree, 0, allowed, c, 10.0))
+    assert pick(0.9 * c_equal) == 0
+    assert pick(1.1 * c_equal) == 1
 
 
 def test_unpruned_mask_opens_after_the_count():

@@ -65,12 +65,12 @@ def add_prior_arguments(group) -> None:
     group.add_argument(
         "--prior-form", default=PRIOR_FORM_DEFAULT, choices=PRIOR_FORMS,
         help="how suggested actions steer the search: visits (the paper's pseudo-visits), "
-             f"puct (an exploration bonus) or unprune (progressive unpruning); default "
-             f"{PRIOR_FORM_DEFAULT}")
+             "mean (pseudo-visits at the node's mean return), puct (an exploration bonus) "
+             f"or unprune (progressive unpruning); default {PRIOR_FORM_DEFAULT}")
     group.add_argument(
         "--prior-count", type=float, default=10.0,
-        help="visits: N(ha) of suggested actions; puct: their extra weight in pi; unprune: "
-             "a node's visits before the other actions join (10)")
+        help="visits, mean: N(ha) of suggested actions; puct: their extra weight in pi; "
+             "unprune: a node's visits before the other actions join (10)")
     group.add_argument(
         "--prior-value", type=float,
         help="visits: V(ha) of suggested actions (default: c, the UCB constant)")
