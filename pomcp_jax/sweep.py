@@ -738,20 +738,6 @@ def cli(argv: list[str]) -> str:
     return out.getvalue()
 
 
-def learner_available() -> bool:
-    """Whether `pomcp-jax trace` and `pomcp-jax learn` exist (they land separately)."""
-    import importlib.util
-
-    return all(importlib.util.find_spec(f"pomcp_jax.commands.{n}") is not None
-               for n in ("trace", "learn"))
-
-
-def _need_learner() -> None:
-    if not learner_available():
-        raise ValueError("this step needs `pomcp-jax trace` and `pomcp-jax learn`, which are "
-                         "not installed in this checkout yet")
-
-
 def domain_argv(domain: str, options: dict) -> list[str]:
     argv = ["--domain", domain]
     for key, value in options.items():
@@ -776,7 +762,6 @@ def _made(workdir: str, kind: str, name: str) -> str | None:
 
 def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False) -> str:
     """The trace file of `recipe`, generated once (atomically) and reused."""
-    _need_learner()
     name = digest(recipe)[:16] + ".npz"
     if made := _made(workdir, "traces", name):
         return made

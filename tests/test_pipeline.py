@@ -78,10 +78,3 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
     assert "disagreements: 0" in report
     assert "| 512 | legal | 2.0 | 3.0 | 12,345 |" in report and "; total " in report
     assert "+1.00" in report  # the paired difference of the fake returns
-
-
-def test_a_missing_learner_is_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(sweeps, "learner_available", lambda: False)
-    assert cli.main(["pipeline", "--quick", "--out", str(tmp_path / "p")]) == 2
-    err = [ln for ln in capsys.readouterr().err.splitlines() if "error" in ln]
-    assert len(err) == 1 and "pomcp-jax learn" in err[0]

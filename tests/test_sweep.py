@@ -268,13 +268,6 @@ def test_every_experiment_config_and_its_quick_preset_load(config):
         assert {c.settings["episodes"] for c in full.cells()} == {50}  # as in the paper
 
 
-def test_learning_steps_are_named_plainly_when_the_learner_is_missing(tmp_path, monkeypatch):
-    monkeypatch.setattr(sweeps, "learner_available", lambda: False)
-    sweep = sweeps.load(os.path.join(REPO, "experiments", "robustness.toml"), quick=True)
-    with pytest.raises(ValueError, match="needs `pomcp-jax trace` and `pomcp-jax learn`"):
-        sweeps.run(sweep, str(tmp_path / "r.csv"), progress=False)
-
-
 def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkeypatch):
     made = []
 
@@ -284,7 +277,6 @@ def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkey
         return ""
 
     monkeypatch.setattr(sweeps, "cli", fake_cli)
-    monkeypatch.setattr(sweeps, "learner_available", lambda: True)
     recipe = {"domain": "tiger", "options": {}, "sims": 4, "episodes": 2, "seed": 0,
               "knowledge": "legal"}
     first = sweeps.trace_file(recipe, str(tmp_path / "a.work"), 1)
