@@ -65,7 +65,8 @@ def test_shipped_rule_files_agree_with_clingo_on_random_contexts(path, signature
 
 
 def test_verify_reports_disagreements_with_the_context_and_both_answers(monkeypatch):
-    monkeypatch.setattr(verify_module, "clingo_suggested", lambda text, facts, sig: {0})
+    monkeypatch.setattr(verify_module.ClingoEngine, "__call__",
+                        lambda self, one: np.arange(self.num_actions) == 0)
     report = verify_rules("rules/battery_paper.lp", BATTERY, random_contexts(BATTERY, 20, 0),
                           max_examples=3)
     assert report.disagreements > 0 and len(report.examples) == 3
@@ -103,7 +104,8 @@ def test_cli_verify_exits_0_without_disagreements(capsys):
 
 
 def test_cli_verify_exits_1_with_disagreements(monkeypatch, capsys):
-    monkeypatch.setattr(verify_module, "clingo_suggested", lambda text, facts, sig: set())
+    monkeypatch.setattr(verify_module.ClingoEngine, "__call__",
+                        lambda self, one: np.zeros(self.num_actions, bool))
     code = cli.main(["verify", "rules/battery_paper.lp", "--domain", "battery", "--random",
                      "50"])
     out = capsys.readouterr().out

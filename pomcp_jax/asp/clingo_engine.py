@@ -1,18 +1,20 @@
 """The paper's slow path: clingo called for every context, usable inside `jit`.
 
-One `clingo.Control` is grounded once with every possible context atom declared `#external`
-(each feature atom over its entity tuples and its value range). A call fixes every external
-by an assumption (true for the context's atoms, false for all others) and solves for the
-brave consequences of the optimal models. The ground program with all externals fixed has
-exactly the answer sets of the program grounded with the context as facts, so this is exact
-(the tests compare it with a fresh Control per context); it only avoids re-grounding.
+One `clingo.Control` is grounded once, as the host of the authors' planner does: features the
+file declares `#external` for keep the file's declarations (only those groundings can be
+true, see `host`), and every other feature atom the rules use is declared `#external` over
+its entity tuples and value range here. A call fixes every external by an assumption (true
+for the context's atoms, false for all others) and solves for the brave consequences of the
+optimal models; the suggested actions are read from clingo's output (`#show`), as a host
+does. With every external fixed the ground program has exactly the answer sets of the
+program grounded with the context as facts (for undeclared features), so this is exact (the
+tests compare it with a fresh Control per context); it only avoids re-grounding.
 `clingo_mask_fn` wraps it in `jax.pure_callback` so the planner can time it against the
 compiled mask.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 
 import clingo
@@ -20,8 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from pomcp_jax.asp.parse import Program, parse_program
-from pomcp_jax.asp.verify import suggested_from_atoms
+from pomcp_jax.asp import host
+from pomcp_jax.asp.parse import Consts, Program, parse_program
 from pomcp_jax.domain import Signature
 
 
@@ -29,57 +31,57 @@ class ClingoEngine:
     """`engine(features) -> bool[A]` for one unbatched context, by one reused Control."""
 
     def __init__(self, program: str | os.PathLike | Program, signature: Signature,
-                 num_actions: int | None = None):
-        program = parse_program(program)
+                 num_actions: int | None = None, consts: Consts = None):
+        program = parse_program(program, consts)
+        self.program = program
         self.signature = signature
         sizes = dict(signature.entities)
         values = dict(signature.values)
         reach = [a.action + (sizes[a.args[0]] if a.offset_arg else 1)
                  for a in signature.actions]
         self.num_actions = num_actions if num_actions is not None else max(reach, default=0)
-        used = _mentioned(program)
-        decls = []
+        used = host.program_predicates(program)
         self.layout = []  # (feature, entity shape, value range or None) of the used features
         for pred in signature.features:
-            if pred.name not in used:
-                continue  # never read by the rules: no atoms, no assumptions
-            shape = tuple(sizes[d] for d in pred.args)
-            vals = values[pred.value] if pred.value is not None else None
-            for index in itertools.product(*(range(n) for n in shape)):
-                args = list(map(str, index))
-                for v in vals if vals is not None else (None,):
-                    atom_args = args + ([str(v)] if v is not None else [])
-                    decls.append(f"#external {pred.name}({','.join(atom_args)})."
-                                 if atom_args else f"#external {pred.name}.")
-            self.layout.append((pred, shape, vals))
-        self.control = clingo.Control(["--opt-mode=optN", "--enum-mode=brave", "--models=0",
-                                       "--warn=none"])
-        self.control.add("base", [], program.text)
-        self.control.add("base", [], "\n".join(decls))
+            if pred.name in used:  # never read by the rules: no atoms, no assumptions
+                self.layout.append((pred, tuple(sizes[d] for d in pred.args),
+                                    values[pred.value] if pred.value is not None else None))
+        self.control = host.control(program, ("--opt-mode=optN", "--enum-mode=brave",
+                                              "--models=0"))
+        self.control.add("base", [], host.external_declarations(program, signature))
+        shown = host.ShownAtoms()
+        self.control.register_observer(shown)
         self.control.ground([("base", [])])
-        lits = []
-        for pred, shape, vals in self.layout:
-            table = np.zeros(shape + ((len(vals),) if vals is not None else ()), np.int64)
-            for index in itertools.product(*(range(n) for n in table.shape)):
-                args = [clingo.Number(i) for i in index[:len(shape)]]
-                if vals is not None:
-                    args.append(clingo.Number(vals[index[-1]]))
-                sym = clingo.Function(pred.name, args)
-                atom = self.control.symbolic_atoms[sym]
-                table[index] = atom.literal if atom is not None else 0
-            lits.append(table)
-        self.literals = lits
-        for table in lits:  # free, so that each call's assumptions fix them either way
+        self.literals = [self._literal_table(pred, shape, vals)
+                         for pred, shape, vals in self.layout]
+        for table in self.literals:  # free, so that each call's assumptions fix them either way
             for lit in table.ravel().tolist():
                 if lit:
                     self.control.assign_external(lit, None)
+        # (program literals, action index) of every shown action atom or term; an atom is
+        # one literal (none for a fact), a `#show t : body.` term the literals of its body
+        self.actions = []
+        for sym, lit in shown.atoms:
+            self.actions += [((lit,) if lit else (), a)
+                             for a in host.suggested_from_atoms([sym], signature)
+                             if a < self.num_actions]
+        for sym, condition in shown.terms:
+            self.actions += [(tuple(condition), a)
+                             for a in host.suggested_from_atoms([sym], signature)
+                             if a < self.num_actions]
 
-        self.actions = []  # (program literal, action index) of every ground action atom
-        for sym_atom in self.control.symbolic_atoms:
-            hits = suggested_from_atoms([sym_atom.symbol], signature)
-            for a in hits:
-                if a < self.num_actions:
-                    self.actions.append((sym_atom.literal, a))
+    def _literal_table(self, pred, shape, vals) -> np.ndarray:
+        """int64[entity dims..., values]: the program literal of each context atom (0: none,
+        i.e. an atom the ground program does not have, which can never be true)."""
+        table = np.zeros(shape + ((len(vals),) if vals is not None else ()), np.int64)
+        atoms = self.control.symbolic_atoms
+        for index in np.ndindex(*table.shape):
+            args = [clingo.Number(i) for i in index[:len(shape)]]
+            if vals is not None:
+                args.append(clingo.Number(vals[index[-1]]))
+            atom = atoms[clingo.Function(pred.name, args)]
+            table[index] = atom.literal if atom is not None and atom.is_external else 0
+        return table
 
     def assumptions(self, features) -> list[int]:
         """Every external fixed: +literal for the context's atoms, -literal for the others."""
@@ -107,37 +109,21 @@ class ClingoEngine:
     def __call__(self, features) -> np.ndarray:
         """`bool[A]`: the suggested actions for one unbatched context."""
         out = np.zeros(self.num_actions, bool)
-        hits = self._solve(features, lambda m: [a for lit, a in self.actions if m.is_true(lit)])
+        hits = self._solve(features, lambda m: [a for lits, a in self.actions
+                                                if all(m.is_true(x) for x in lits)])
         for a in hits or ():
             out[a] = True
         return out
 
 
-def _mentioned(program: Program) -> set[str]:
-    """Names of the predicates the program's statements read or write."""
-    names = set()
-    for statement in (program.rules + program.constraints + program.choices + program.weaks
-                      + program.externals):
-        for field in ("head", "atom"):
-            atom = getattr(statement, field, None)
-            if atom is not None:
-                names.add(atom.name)
-        bodies = [getattr(statement, "body", ()), getattr(statement, "condition", ())]
-        bodies += [e.condition for e in getattr(statement, "elements", ())]
-        names.update(e.atom.name for e in getattr(statement, "elements", ()))
-        for body in bodies:
-            names.update(lit.atom.name for lit in body if hasattr(lit, "atom"))
-    return names
-
-
 def clingo_mask_fn(program: str | os.PathLike | Program, signature: Signature,
-                   num_actions: int | None = None):
+                   num_actions: int | None = None, consts: Consts = None):
     """`features -> bool[..., A]` that calls clingo through `jax.pure_callback` (jit/vmap ok).
 
     Leading batch axes (and `vmap`, as `vmap_method="broadcast_all"`) reach the host as one
     callback that loops over the contexts, so the per-context cost is the engine's own.
     """
-    engine = ClingoEngine(program, signature, num_actions)
+    engine = ClingoEngine(program, signature, num_actions, consts)
     preds = signature.features
     count = engine.num_actions
 

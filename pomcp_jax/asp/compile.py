@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from pomcp_jax.asp import expr as E
-from pomcp_jax.asp import select, unrolled
+from pomcp_jax.asp import host, select, unrolled
 from pomcp_jax.asp.parse import (
     Arith,
     Atom,
@@ -139,6 +139,13 @@ class CompiledRules:
     steps: tuple[Any, ...]  # RuleStep | ChoiceStep, in evaluation order
     unsat: tuple[UnsatStep, ...]
     actions: tuple[tuple[Key, int, bool], ...]  # (key, action index, offset_arg)
+    # declared #external groundings per feature (see `host`); absent: every atom can be true
+    declared: tuple[tuple[str, np.ndarray], ...] = ()
+
+    @property
+    def suggests_nothing(self) -> bool:
+        """No shown action atom is ever derived: the mask is all False in every context."""
+        return not self.actions
 
     def mask(self, features, xp=jnp):
         """Suggested actions: `bool[..., A]` for features with leading batch axes `...`.
@@ -177,6 +184,9 @@ class CompiledRules:
         `(RuleStep, bool[batch, dims])` (for explanations).
         """
         batch_shape, flat = _flatten(self.signature, features, xp)
+        for name, table in self.declared:
+            flat[host.DECLARED + name] = _declared(self.signature.feature(name),
+                                                   self.signature, flat[name], table, xp)
         env = E.Env(xp, flat, {}, math.prod(batch_shape))
         sizes = dict(self.tables)
         for key, shape in self.tables:
@@ -254,6 +264,23 @@ def _flatten(signature: Signature, features, xp):
     return batch_shape, flat
 
 
+def _declared(pred, signature: Signature, arr, table: np.ndarray, xp):
+    """`bool[B, dims]`: whether the context atom of each entity tuple is a declared external.
+
+    A boolean feature's atom is true when the feature is and the grounding is declared; a
+    functional one's `guess(L, guess[L])` when that value's grounding is declared.
+    """
+    if pred.value is None:
+        return xp.logical_and(arr, xp.asarray(table[None]))
+    out = xp.zeros(np.shape(arr), dtype=bool)
+    for k, value in enumerate(signature.value_range(pred.value)):
+        column = table[..., k]
+        if column.any():
+            out = xp.logical_or(out, xp.logical_and(xp.equal(arr, value),
+                                                    xp.asarray(column[None])))
+    return out
+
+
 def _run_rule(env: E.Env, step: RuleStep, sizes):
     return E.place(env, step.frame, step.body.eval(env, step.frame), step.head,
                    sizes[step.key], "any")
@@ -263,13 +290,15 @@ def _run_rule(env: E.Env, step: RuleStep, sizes):
 
 
 def compile_rules(program: str | os.PathLike | Program, signature: Signature,
-                  num_actions: int | None = None) -> CompiledRules:
+                  num_actions: int | None = None, consts: dict[str, int] | None = None
+                  ) -> CompiledRules:
     """Compile a rule file (path, text or parsed Program) against a domain signature.
 
-    `num_actions` defaults to the largest action index the signature's action atoms reach.
-    Raises `AspError` (a ValueError) for anything outside the supported fragment.
+    `num_actions` defaults to the largest action index the signature's action atoms reach;
+    `consts` are clingo's `-c NAME=VALUE` (they override the file's `#const`). Raises
+    `AspError` (a ValueError) for anything outside the supported fragment.
     """
-    return _Compiler(parse_program(program), signature, num_actions).build()
+    return _Compiler(parse_program(program, consts), signature, num_actions).build()
 
 
 @dataclasses.dataclass
@@ -296,6 +325,11 @@ class _Compiler:
     # -- predicates and their types
 
     def build(self) -> CompiledRules:
+        for name, arity, loc in self.program.show_terms:
+            if name in self.action_atoms:
+                raise fail(loc, f"#show of the term {name}/{arity} with a condition is not "
+                                f"supported for action atoms (write a rule {name} :- "
+                                f"condition. and #show {name}/{arity}.)")
         self.classify()
         self.infer_types()
         order = self.order()
@@ -314,9 +348,10 @@ class _Compiler:
                        for k, p in self.preds.items() if p.kind in ("derived", "chosen"))
         actions = tuple((k, self.action_atoms[k[0]].action, self.action_atoms[k[0]].offset_arg)
                         for k, p in self.preds.items()
-                        if p.kind in ("derived", "chosen") and k[0] in self.action_atoms)
+                        if p.kind in ("derived", "chosen") and k[0] in self.action_atoms
+                        and self.program.shown(k))
         return CompiledRules(self.sig, self.program, self.num_actions, tables, tuple(steps),
-                             unsat, actions)
+                             unsat, actions, tuple(self.declared.items()))
 
     def classify(self) -> None:
         prog = self.program
@@ -360,6 +395,7 @@ class _Compiler:
                 raise fail(ext.loc, f"#external {atom}: {atom.name} is not a feature of the "
                                     "domain (externals declare context atoms)")
             self.check_feature_arity(atom, ext.loc)
+        self.declared = host.declared_externals(prog, self.sig)
         for statement in self.clauses():
             for lit in statement[1]:
                 if isinstance(lit, AtomLit):
@@ -827,20 +863,23 @@ class _Clause:
             ents = atom.args[:len(pred.args)]
             index = tuple(self.entity_index(a, d, atom) for a, d in zip(ents, pred.args))
             gather = E.Gather(atom.name, index)
+            # a declared feature's atom must also be a declared grounding (see `host`)
+            declared = [E.Gather(host.DECLARED + atom.name, index)] \
+                if atom.name in comp.declared else []
             if pred.value is None:
-                return [gather]
+                return declared or [gather]
             value = atom.args[-1]
             if isinstance(value, Var):
                 if value.anonymous:
-                    return []
+                    return declared
                 if value.name not in self.values:
                     if not bind:
                         return [E.Const(False)]  # unreachable: require() reports it
                     self.values[value.name] = gather
-                    return []
-                return [E.Binary("=", gather, self.values[value.name])]
+                    return declared
+                return [E.Binary("=", gather, self.values[value.name])] + declared
             if isinstance(value, Num):
-                return [E.Binary("=", gather, E.Const(value.value))]
+                return [E.Binary("=", gather, E.Const(value.value))] + declared
             raise fail(self.loc, f"{atom}: term {value} is not supported as a value argument "
                                  "(use a variable or an integer)")
         pred = comp.preds[atom.key]

@@ -6,10 +6,12 @@ code exactly, and refuses the rest with one `AspError` that names the file, the 
 construct. It knows nothing about a domain: the signature checks (unknown predicates, arities,
 entity ranges, safety, stratification, separability) live in `pomcp_jax.asp.compile`.
 
-Accepted statements: `#program base.`, `#const n = 3.`, `#external atom : condition.`,
-`#show ...`, comments, facts (with integer intervals/pools, e.g. `rock(0..3).`), normal rules,
-integrity constraints, choice rules `L { p(X) : cond ; ... } U :- body.` and weak constraints
-`:~ body. [w@l, t1, ..., tn]` (and `#minimize`, which clingo parses into the same thing).
+Accepted statements: `#program base.`, `#const n = 3.` (overridden by `consts`, as clingo's
+`-c n=4`), `#external atom : condition.`, `#show p/1.` and `#show.`, `#include "x.lp"`
+(against the including file, as clingo), comments, facts (with integer intervals and pools,
+e.g. `rock(0..3).`, `pct(0;10;20).`), normal rules, integrity constraints, choice rules
+`L { p(X) : cond ; ... } U :- body.` and weak constraints `:~ body. [w@l, t1, ..., tn]` (and
+`#minimize`, which clingo parses into the same thing).
 """
 
 from __future__ import annotations
@@ -22,11 +24,9 @@ import re
 import clingo
 import clingo.ast as A
 
-from pomcp_jax import shipped
+from pomcp_jax.asp.source import AspError, check_int, prepare, read_file
 
-
-class AspError(ValueError):
-    """A rule file outside the supported fragment: `file:line: what is wrong`."""
+Consts = dict[str, int] | None  # NAME -> value, as clingo's `-c NAME=VALUE`
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,6 +225,18 @@ class Program:
     consts: tuple[tuple[str, int], ...]
     text: str
     file: str
+    overrides: tuple[tuple[str, int], ...] = ()  # the `-c NAME=VALUE` given from outside
+    shows: tuple[tuple[str, int], ...] | None = None  # `#show p/n.` signatures; None: no #show
+    show_terms: tuple[tuple[str, int, Loc], ...] = ()  # `#show t(X) : body.` (name, arity)
+
+    @property
+    def clingo_args(self) -> list[str]:
+        """clingo options that give clingo the same constants (`-c NAME=VALUE` each)."""
+        return [arg for name, value in self.overrides for arg in ("-c", f"{name}={value}")]
+
+    def shown(self, key: tuple[str, int]) -> bool:
+        """Whether atoms of `key` are in clingo's output (every atom when there is no #show)."""
+        return self.shows is None or key in self.shows
 
 
 # ---- the parser --------------------------------------------------------------------------
@@ -241,34 +253,48 @@ _UNSUPPORTED_STATEMENTS = {
 }
 
 
-def parse_file(path: str | os.PathLike) -> Program:
+def parse_file(path: str | os.PathLike, consts: Consts = None) -> Program:
     """Parse a rule file (see `parse_text`); `rules/...` also resolves to a shipped file."""
-    path = shipped.find(os.fspath(path))
-    try:
-        with open(path, encoding="utf-8") as handle:
-            text = handle.read()
-    except OSError as error:
-        raise AspError(f"{path}: cannot read rule file: {error.strerror or error}") from None
-    return parse_text(text, path)
+    resolved, text = read_file(os.fspath(path))
+    return parse_text(text, resolved, consts, base_dir=os.path.dirname(resolved) or ".")
 
 
-def parse_program(program: str | os.PathLike | Program) -> Program:
+def parse_program(program: str | os.PathLike | Program, consts: Consts = None) -> Program:
     """A `Program` from a Program, a path to an `.lp` file, or ASP text.
 
     A string is taken as a path when it names an existing file or ends in `.lp`, else as text.
+    `consts` override the file's `#const` definitions (a given Program must agree).
     """
     if isinstance(program, Program):
+        if consts and dict(program.overrides) != dict(consts):
+            raise ValueError(f"{program.file}: parsed with constants {dict(program.overrides)}"
+                             f", asked for {dict(consts)}; parse it again with these")
         return program
     if isinstance(program, os.PathLike):
-        return parse_file(program)
+        return parse_file(program, consts)
     if program.endswith(".lp") or (len(program) < 4096 and "\n" not in program
-                                   and os.path.isfile(program)):
-        return parse_file(program)
-    return parse_text(program)
+                                   and os.path.exists(program)):
+        return parse_file(program, consts)
+    return parse_text(program, consts=consts)
 
 
-def parse_text(text: str, file: str = "<string>") -> Program:
-    """Parse ASP text into a `Program`; raises `AspError` naming file, line and construct."""
+def parse_text(text: str, file: str = "<string>", consts: Consts = None,
+               base_dir: str | None = None) -> Program:
+    """Parse ASP text into a `Program`; raises `AspError` naming file, line and construct.
+
+    `consts` are clingo's `-c NAME=VALUE`: they override `#const` definitions and give values
+    to constants the file uses without defining. `base_dir` is where relative `#include`s
+    are found (the including file's folder; the working directory for text, as clingo).
+    """
+    overrides = {}
+    for name, value in (consts or {}).items():
+        if not re.fullmatch(r"_*[a-z][A-Za-z0-9_']*", name):
+            raise AspError(f"--const {name}={value}: {name!r} is not a constant name "
+                           "(lower-case identifier)")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise AspError(f"--const {name}={value!r}: the value must be an integer")
+        overrides[name] = check_int(value, f"--const {name}", name)
+    text = prepare(text, file, base_dir)
     messages: list[str] = []
     statements: list[A.AST] = []
 
@@ -279,7 +305,8 @@ def parse_text(text: str, file: str = "<string>") -> Program:
         A.parse_string(text, statements.append, logger=logger, message_limit=1)
     except RuntimeError:
         raise _syntax_error(messages, file) from None
-    parser = _Parser(file)
+    parser = _Parser(file, overrides)
+    parser.definitions(statements)
     for statement in statements:
         parser.statement(statement)
     return parser.program(text)
@@ -289,7 +316,11 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
     for message in messages:
         match = re.match(r"^<string>:(\d+):[\d:-]*\s*(?:error:\s*)?(.*)", message.strip())
         if match:
-            detail = re.sub(r"^syntax error,?\s*", "", match.group(2).strip().splitlines()[0])
+            lines = [x.strip() for x in match.group(2).strip().splitlines()]
+            if lines[0].startswith("file could not be opened"):
+                return AspError(f"{file}:{match.group(1)}: #include: file could not be "
+                                f"opened: {' '.join(lines[1:])}")
+            detail = re.sub(r"^syntax error,?\s*", "", lines[0])
             return AspError(f"{file}:{match.group(1)}: syntax error: {detail}")
     detail = messages[0].strip().splitlines()[0] if messages else "syntax error"
     return AspError(f"{file}: syntax error: {detail}")
@@ -298,8 +329,11 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
 class _Parser:
     """Walks clingo's AST statement by statement, collecting the IR."""
 
-    def __init__(self, file: str):
+    def __init__(self, file: str, overrides: dict[str, int]):
         self.file = file
+        self.overrides = overrides
+        self.shows: list[tuple[str, int]] | None = None
+        self.show_terms: list[tuple[str, int, Loc]] = []
         self.rules: list[Rule] = []
         self.constraints: list[Constraint] = []
         self.choices: list[Choice] = []
@@ -312,7 +346,35 @@ class _Parser:
     def program(self, text: str) -> Program:
         return Program(tuple(self.rules), tuple(self.constraints), tuple(self.choices),
                        tuple(self.weaks), tuple(self.externals), tuple(self.consts.items()),
-                       text, self.file)
+                       text, self.file, tuple(self.overrides.items()),
+                       None if self.shows is None else tuple(self.shows),
+                       tuple(self.show_terms))
+
+    def definitions(self, statements) -> None:
+        """Every `#const` first (clingo allows a use before the definition); -c wins."""
+        self.consts = dict(self.overrides)
+        defined: set[str] = set()
+        for node in statements:
+            if node.ast_type != A.ASTType.Definition:
+                continue
+            self.locate(node)
+            if node.name in defined:
+                raise self.error(f"#const {node.name} is defined twice")
+            defined.add(node.name)
+            if node.name in self.overrides:
+                if not node.is_default:
+                    raise self.error(f"#const {node.name} is marked [override] and cannot be "
+                                     "set from outside (clingo: redefinition of constant)")
+                continue
+            value = self.term(node.value)
+            if not isinstance(value, Num):
+                raise self.error(f"#const {node.name} must be an integer")
+            self.consts[node.name] = value.value
+
+    def locate(self, node: A.AST) -> None:
+        origin = node.location.begin.filename
+        self.loc = Loc(origin if origin not in ("<string>", "") else self.file,
+                       node.location.begin.line)
 
     def error(self, message: str) -> AspError:
         return fail(self.loc, message)
@@ -320,22 +382,22 @@ class _Parser:
     # statements
 
     def statement(self, node: A.AST) -> None:
-        origin = node.location.begin.filename
-        self.loc = Loc(origin if origin not in ("<string>", "") else self.file,
-                       node.location.begin.line)
+        self.locate(node)
         kind = node.ast_type
         if kind == A.ASTType.Program:
             if node.name != "base" or len(node.parameters):
                 raise self.error(f"#program {node.name} is not supported (only #program base)")
-        elif kind in (A.ASTType.Comment, A.ASTType.ShowSignature, A.ASTType.ShowTerm):
+        elif kind in (A.ASTType.Comment, A.ASTType.Definition):
             pass
-        elif kind == A.ASTType.Definition:
-            value = self.term(node.value)
-            if not isinstance(value, Num):
-                raise self.error(f"#const {node.name} must be an integer")
-            if node.name in self.consts:
-                raise self.error(f"#const {node.name} is defined twice")
-            self.consts[node.name] = value.value
+        elif kind == A.ASTType.ShowSignature:
+            self.shows = self.shows or []
+            if node.name and node.positive:  # `#show.` hides everything; -p/n shows nothing
+                self.shows.append((node.name, node.arity))
+        elif kind == A.ASTType.ShowTerm:
+            term = node.term
+            name = getattr(term, "name", None) or str(term)
+            arity = len(getattr(term, "arguments", ()) or ())
+            self.show_terms.append((name, arity, self.loc))
         elif kind == A.ASTType.External:
             if node.external_type.ast_type != A.ASTType.SymbolicTerm or \
                     str(node.external_type) != "false":
@@ -376,6 +438,12 @@ class _Parser:
             return
         if head.atom.ast_type == A.ASTType.Comparison:
             raise self.error("a comparison as a rule head is not supported")
+        symbol = head.atom.symbol if head.atom.ast_type == A.ASTType.SymbolicAtom else None
+        if not body and symbol is not None and symbol.ast_type == A.ASTType.Pool:
+            for one in symbol.arguments:  # clingo unpools `p(1;2).` into p(1) ; p(2)
+                self.rules.append(Rule(self.symbolic_atom(head.atom.update(symbol=one),
+                                                          fact=True), (), self.loc))
+            return
         self.rules.append(Rule(self.symbolic_atom(head.atom, fact=not body), body, self.loc))
 
     def choice(self, node: A.AST) -> None:
@@ -458,8 +526,8 @@ class _Parser:
                 raise self.error(f"atom {symbol} is not supported")
             return Atom(sym.name)
         if symbol.ast_type == A.ASTType.Pool:
-            raise self.error(f"pool {symbol} is not supported (write one fact per value, "
-                             "or an interval lo..hi)")
+            raise self.error(f"pool {symbol} is only supported in facts (write one rule "
+                             "per alternative)")
         if symbol.ast_type != A.ASTType.Function or symbol.external:
             raise self.error(f"atom {symbol} is not supported")
         if not symbol.name:
@@ -479,8 +547,9 @@ class _Parser:
             if sym.type == clingo.SymbolType.Function and not sym.arguments and sym.positive:
                 if sym.name in self.consts:
                     return Num(self.consts[sym.name])
-                raise self.error(f"symbolic constant {sym.name!r} is not supported (terms are "
-                                 "integers and variables; define it with #const)")
+                raise self.error(f"symbolic constant {sym.name!r} is not defined (terms are "
+                                 "integers and variables; define it with #const or give it "
+                                 f"with --const {sym.name}=VALUE)")
             raise self.error(f"term {sym} is not supported (terms are integers and variables)")
         if kind == A.ASTType.UnaryOperation:
             if node.operator_type != A.UnaryOperator.Minus:
@@ -494,7 +563,8 @@ class _Parser:
                                  "(only + - *)")
             left, right = self.term(node.left), self.term(node.right)
             if isinstance(left, Num) and isinstance(right, Num):
-                return Num(_fold(op, left.value, right.value))
+                return Num(check_int(_fold(op, left.value, right.value), str(self.loc),
+                                     str(node)))
             return Arith(op, left, right)
         if kind == A.ASTType.Interval:
             lo, hi = self.term(node.left), self.term(node.right)

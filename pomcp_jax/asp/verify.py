@@ -1,8 +1,9 @@
 """The reference semantics (clingo) and the check that the compiled mask agrees with it.
 
-`clingo_suggested` is the definition of what a rule file means: the action atoms that are
-brave consequences of the optimal answer sets of rules + context facts. `verify_rules` runs
-it and the compiled mask over many contexts and reports every disagreement with the context
+A rule file means the shown action atoms that are brave consequences of the optimal answer
+sets of the rules with the context, set as a host sets it (`host`: declared externals, the
+facts reading for undeclared features). `verify_rules` runs clingo that way (`ClingoEngine`)
+and the compiled mask over many contexts and reports every disagreement with the context
 that shows it; zero disagreements is the only passing result.
 """
 
@@ -11,12 +12,16 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import os
+from collections.abc import Callable
 
 import clingo
 import numpy as np
 
+from pomcp_jax.asp import host
+from pomcp_jax.asp.clingo_engine import ClingoEngine
 from pomcp_jax.asp.compile import CompiledRules, compile_rules
-from pomcp_jax.asp.parse import Program, parse_program
+from pomcp_jax.asp.host import suggested_from_atoms
+from pomcp_jax.asp.parse import Consts, Program
 from pomcp_jax.domain import Signature
 
 
@@ -56,44 +61,34 @@ def random_contexts(signature: Signature, n: int, seed: int) -> dict[str, np.nda
     return out
 
 
-def clingo_brave(program_text: str, facts: str) -> set[clingo.Symbol] | None:
-    """The brave consequences of the optimal answer sets (all atoms), or None when unsat."""
-    ctl = clingo.Control(["--opt-mode=optN", "--enum-mode=brave", "--models=0",
-                          "--warn=none"])
-    ctl.add("base", [], program_text)
+def clingo_brave(program: str | Program, facts: str, shown: bool = False
+                 ) -> set[clingo.Symbol] | None:
+    """The brave consequences of the optimal answer sets of the program grounded with the
+    context as facts (a fresh Control); all atoms, or with `shown` clingo's output (`#show`).
+    None when unsat. This is the facts reading of a context, for tests; `verify_rules` uses
+    the host's reading (`ClingoEngine`: declared externals, one grounding)."""
+    options = ("--opt-mode=optN", "--enum-mode=brave", "--models=0")
+    if isinstance(program, Program):
+        ctl = host.control(program, options)
+    else:
+        ctl = clingo.Control(["--warn=none", *options])
+        ctl.add("base", [], program)
     ctl.add("base", [], facts)
     ctl.ground([("base", [])])
     found: list[tuple[bool, list[clingo.Symbol]]] = []
 
     def on_model(model: clingo.Model) -> None:
         found.append((model.optimality_proven or not model.cost,
-                      model.symbols(atoms=True)))
+                      model.symbols(shown=True) if shown else model.symbols(atoms=True)))
 
     ctl.solve(on_model=on_model)
     proven = [atoms for ok, atoms in found if ok]
     return set(proven[-1]) if proven else None
 
 
-def suggested_from_atoms(atoms, signature: Signature) -> set[int]:
-    """Action indices suggested by a set of atoms (any grounding of an action predicate)."""
-    actions = {a.name: a for a in signature.actions}
-    out = set()
-    for sym in atoms or ():
-        atom = actions.get(sym.name)
-        if atom is None:
-            continue
-        if atom.offset_arg:
-            arg = sym.arguments[0] if sym.arguments else None
-            if arg is not None and arg.type == clingo.SymbolType.Number:
-                out.add(atom.action + arg.number)
-        else:
-            out.add(atom.action)
-    return out
-
-
-def clingo_suggested(program_text: str, facts: str, signature: Signature) -> set[int]:
-    """Brave-optimal action indices of rules + facts, computed by clingo (a fresh Control)."""
-    return suggested_from_atoms(clingo_brave(program_text, facts), signature)
+def clingo_suggested(program: str | Program, facts: str, signature: Signature) -> set[int]:
+    """Brave-optimal shown action indices of rules + facts, by clingo (a fresh Control)."""
+    return suggested_from_atoms(clingo_brave(program, facts, shown=True), signature)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,20 +127,30 @@ class VerifyReport:
 
 
 def verify_rules(rules: str | os.PathLike | Program | CompiledRules, signature: Signature,
-                 contexts: dict[str, np.ndarray], max_examples: int = 5) -> VerifyReport:
-    """Compare the compiled mask with clingo on every context (leading axis of `contexts`)."""
+                 contexts: dict[str, np.ndarray], max_examples: int = 5,
+                 consts: Consts = None, progress: Callable[[int, int], None] | None = None
+                 ) -> VerifyReport:
+    """Compare the compiled mask with clingo on every context (leading axis of `contexts`).
+
+    clingo is used as a host uses it (`ClingoEngine`): the file is grounded once and each
+    context is set through externals, so a context costs one solve, not one grounding.
+    `progress(done, total)` is called every few hundred contexts and at the end.
+    """
     compiled = rules if isinstance(rules, CompiledRules) else compile_rules(
-        parse_program(rules), signature)
-    text = compiled.program.text
+        rules, signature, consts=consts)
+    engine = ClingoEngine(compiled.program, signature, compiled.num_actions)
     mask = np.asarray(compiled.mask(contexts, xp=np))
     examples, bad = [], 0
-    for i in range(mask.shape[0]):
+    total = mask.shape[0]
+    for i in range(total):
         one = {k: v[i] for k, v in contexts.items()}
-        facts = context_facts(one, signature)
-        want = clingo_suggested(text, facts, signature)
+        want = set(np.flatnonzero(engine(one)).tolist())
         got = set(np.flatnonzero(mask[i]).tolist())
         if got != want:
             bad += 1
             if len(examples) < max_examples:
-                examples.append(Disagreement(i, facts, tuple(sorted(got)), tuple(sorted(want))))
-    return VerifyReport(mask.shape[0], bad, tuple(examples))
+                examples.append(Disagreement(i, context_facts(one, signature),
+                                             tuple(sorted(got)), tuple(sorted(want))))
+        if progress is not None and ((i + 1) % 250 == 0 or i + 1 == total):
+            progress(i + 1, total)
+    return VerifyReport(total, bad, tuple(examples))
