@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Callable
 
 import jax
@@ -31,24 +32,36 @@ class RulePrior:
         self._recipe = recipe
 
     @classmethod
-    @functools.lru_cache(maxsize=64)
-    def from_file(cls, path: str, signature, num_actions: int,
-                  engine: str = "compiled") -> RulePrior:
+    def from_file(cls, path: str, signature, num_actions: int, engine: str = "compiled",
+                  consts: dict[str, int] | None = None, verify: bool = True) -> RulePrior:
         """The rules of `path`, compiled to arrays or (engine="clingo") solved by clingo.
 
-        Memoized per process, so that configs unpickled in a worker compare equal (and hit
-        the same jit cache entry) as long as they name the same file.
+        `consts` are clingo's `-c NAME=VALUE`. With `verify` (the default) the compiled mask
+        is first checked against clingo on a few hundred random contexts and any
+        disagreement is a ValueError naming the context: no file plans with a mask clingo
+        disagrees with. A file that suggests no action is a ValueError too. Memoized per
+        process, so that configs unpickled in a worker compare equal (and hit the same jit
+        cache entry) as long as they name the same file.
         """
-        from pomcp_jax.asp import clingo_mask_fn, compile_rules
+        return cls._from_file(path, signature, num_actions, engine,
+                              tuple(sorted((consts or {}).items())), verify)
 
-        if engine == "clingo":
-            fn = clingo_mask_fn(path, signature, num_actions)
-        elif engine == "compiled":
-            fn = compile_rules(path, signature).mask
-        else:
+    @classmethod
+    @functools.lru_cache(maxsize=64)
+    def _from_file(cls, path: str, signature, num_actions: int, engine: str,
+                   consts: tuple[tuple[str, int], ...], verify: bool) -> RulePrior:
+        from pomcp_jax.asp import check_before_planning, clingo_mask_fn, compile_rules
+
+        if engine not in ("compiled", "clingo"):
             raise ValueError(f"unknown rules engine {engine!r}; choose compiled or clingo")
+        compiled = compile_rules(path, signature, num_actions, consts=dict(consts))
+        if verify:
+            check_before_planning(compiled)
+        fn = compiled.mask if engine == "compiled" else clingo_mask_fn(
+            compiled.program, signature, num_actions)
         name = path if engine == "compiled" else f"clingo:{path}"
-        return cls(fn, name=name, recipe=(path, signature, num_actions, engine))
+        # the workers rebuild it from the recipe; this process has verified it already
+        return cls(fn, name=name, recipe=(path, signature, num_actions, engine, consts, False))
 
     def __call__(self, features: Features) -> jax.Array:
         return self.fn(features)
@@ -56,7 +69,7 @@ class RulePrior:
     def __reduce__(self):
         if self._recipe is None:
             raise TypeError(f"{self!r} was not built from a file and cannot be pickled")
-        return (RulePrior.from_file, self._recipe)
+        return (RulePrior._from_file, self._recipe)
 
     def __repr__(self) -> str:
         return f"RulePrior({self.name})"
@@ -112,8 +125,13 @@ class PlannerConfig:
             raise ValueError(f"prior count must be >= 0, got {self.prior_count}")
         if self.max_depth is not None and self.max_depth < 1:
             raise ValueError(f"max depth must be >= 1, got {self.max_depth}")
-        if self.exploration is not None and self.exploration < 0:
-            raise ValueError(f"exploration constant must be >= 0, got {self.exploration}")
+        if self.exploration is not None and not 0 <= self.exploration < math.inf:
+            raise ValueError(f"exploration constant must be finite and >= 0, got "
+                             f"{self.exploration}")
+        for name in ("prior_count", "prior_value"):
+            if getattr(self, name) is not None and not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name.replace('_', ' ')} must be finite, got "
+                                 f"{getattr(self, name)}")
         c = domain.reward_range if self.exploration is None else self.exploration
         # Default V(ha) = c for every prior: optimistic, as the paper sets it for rules. The
         # classic code's V = 1 for preferred actions sits far below RockSample's returns

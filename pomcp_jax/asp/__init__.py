@@ -10,6 +10,7 @@ from pomcp_jax.asp.parse import AspError, Program, parse_file, parse_program, pa
 from pomcp_jax.asp.verify import (
     Disagreement,
     VerifyReport,
+    check_before_planning,
     clingo_brave,
     clingo_suggested,
     context_facts,
@@ -19,6 +20,6 @@ from pomcp_jax.asp.verify import (
 
 __all__ = [
     "AspError", "ClingoEngine", "CompiledRules", "Disagreement", "Program", "VerifyReport",
-    "clingo_brave", "clingo_mask_fn", "clingo_suggested", "compile_rules", "context_facts",
+    "check_before_planning", "clingo_brave", "clingo_mask_fn", "clingo_suggested", "compile_rules", "context_facts",
     "parse_file", "parse_program", "parse_text", "random_contexts", "verify_rules",
 ]

@@ -321,6 +321,7 @@ class _Compiler:
                  for a in signature.actions]
         self.num_actions = num_actions if num_actions is not None else max(reach, default=0)
         self.preds: dict[Key, _Pred] = {}
+        self._by_head: dict[Key, list[Rule]] | None = None
 
     # -- predicates and their types
 
@@ -534,8 +535,13 @@ class _Compiler:
     # -- dependencies, stratification, choice dependence
 
     def rules_of(self, key: Key) -> list[Rule]:
-        return [r for r in self.program.rules if r.head.key == key
-                and self.preds[key].kind == "derived"]
+        if self.preds[key].kind != "derived":
+            return []
+        if self._by_head is None:  # one pass: a big file has tens of thousands of rules
+            self._by_head = {}
+            for rule in self.program.rules:
+                self._by_head.setdefault(rule.head.key, []).append(rule)
+        return self._by_head.get(key, [])
 
     def order(self) -> list[Any]:
         """Derived keys and Choice statements in an order where dependencies come first."""

@@ -329,8 +329,9 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
 class _Parser:
     """Walks clingo's AST statement by statement, collecting the IR."""
 
-    def __init__(self, file: str, overrides: dict[str, int]):
+    def __init__(self, file: str, overrides: dict[str, int], fast: bool = True):
         self.file = file
+        self.fast = fast
         self.overrides = overrides
         self.shows: list[tuple[str, int]] | None = None
         self.show_terms: list[tuple[str, int, Loc]] = []
@@ -372,9 +373,9 @@ class _Parser:
             self.consts[node.name] = value.value
 
     def locate(self, node: A.AST) -> None:
-        origin = node.location.begin.filename
-        self.loc = Loc(origin if origin not in ("<string>", "") else self.file,
-                       node.location.begin.line)
+        begin = node.location.begin
+        origin = begin.filename
+        self.loc = Loc(origin if origin not in ("<string>", "") else self.file, begin.line)
 
     def error(self, message: str) -> AspError:
         return fail(self.loc, message)
@@ -406,7 +407,11 @@ class _Parser:
             self.externals.append(External(self.symbolic_atom(node.atom),
                                            self.body(node.body), self.loc))
         elif kind == A.ASTType.Rule:
-            self.rule(node)
+            fast = _simple_rule(str(node), self.loc, self.anonymous) if self.fast else None
+            if fast is not None:
+                self.rules.append(fast)
+            else:
+                self.rule(node)
         elif kind == A.ASTType.Minimize:
             self.weak(node)
         elif kind in _UNSUPPORTED_STATEMENTS:
@@ -582,6 +587,57 @@ class _Parser:
             raise self.error(f"function term {node} is not supported "
                              "(terms are integers and variables)")
         raise self.error(f"term {node} is not supported")
+
+
+# The common statement shape, read from clingo's own rendering of it: a normal rule whose
+# terms are variables and integers and whose body literals are atoms, `not` atoms and single
+# comparisons. Walking clingo's AST costs about a millisecond a rule (each attribute is a
+# foreign call); a file of tens of thousands of learned rules is read this way in seconds.
+# Anything else (constants, arithmetic, pools, intervals, ...) takes the AST walk.
+_TERM = r"-?\d+|_*[A-Z][A-Za-z0-9_']*|_"
+_ATOM = re.compile(rf"(_*[a-z][A-Za-z0-9_']*)(?:\(((?:{_TERM})(?:,(?:{_TERM}))*)\))?$")
+_COMPARE = re.compile(rf"({_TERM}) (<=|>=|!=|<|>|=) ({_TERM})$")
+
+
+def _simple_term(text: str, anonymous) -> Term:
+    if text == "_":
+        return Var(f"_{next(anonymous)}", anonymous=True)
+    return Num(int(text)) if text[0] in "-0123456789" else Var(text)
+
+
+def _simple_rule(text: str, loc: Loc, anonymous) -> Rule | None:
+    """The IR of a rule in the common shape (see above), or None to take the AST walk."""
+    head_text, sep, body_text = text[:-1].partition(" :- ")
+    if not text.endswith(".") or head_text.startswith("#"):
+        return None
+    parts = []  # ("cmp", match) | ("atom", match, negated): all matched before any `_` is named
+    for part in body_text.split("; ") if sep else ():
+        compare = _COMPARE.match(part)
+        if compare is not None:
+            parts.append(("cmp", compare, False))
+            continue
+        negated = part.startswith("not ")
+        atom = _ATOM.match(part[4:] if negated else part)
+        if atom is None:
+            return None
+        parts.append(("atom", atom, negated))
+    head = _ATOM.match(head_text)
+    if head is None:
+        return None
+
+    def atom(match) -> Atom:
+        args = match.group(2)
+        return Atom(match.group(1), tuple(_simple_term(t, anonymous) for t in args.split(","))
+                    if args else ())
+
+    body: list[Literal] = []
+    for kind, match, negated in parts:  # body first, then head: the AST walk's order
+        if kind == "cmp":
+            body.append(Compare(match.group(2), _simple_term(match.group(1), anonymous),
+                                _simple_term(match.group(3), anonymous)))
+        else:
+            body.append(AtomLit(atom(match), negated))
+    return Rule(atom(head), tuple(body), loc)
 
 
 def _fold(op: str, a: int, b: int) -> int:

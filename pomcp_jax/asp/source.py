@@ -46,6 +46,7 @@ def read_file(path: str) -> tuple[str, str]:
     return resolved, text.removeprefix("\ufeff")
 
 
+_LONG_NUMBER = re.compile(r"\d{10}")
 _TOKEN = re.compile(r'%\*.*?\*%|%[^\n]*|"(?:[^"\\\n]|\\.)*"|#include\b'
                     r"|_*[A-Za-z][A-Za-z0-9_']*|\d+|.", re.DOTALL)
 
@@ -59,6 +60,8 @@ def prepare(text: str, file: str, base_dir: str | None) -> str:
     folder), which keeps every line where it was.
     """
     text = text.removeprefix("\ufeff")
+    if text.isascii() and "#include" not in text and not _LONG_NUMBER.search(text):
+        return text  # nothing to check or rewrite (the common case, and fast for big files)
     out: list[str] = []
     line = 1
     include = False

@@ -154,3 +154,26 @@ def verify_rules(rules: str | os.PathLike | Program | CompiledRules, signature: 
         if progress is not None and ((i + 1) % 250 == 0 or i + 1 == total):
             progress(i + 1, total)
     return VerifyReport(total, bad, tuple(examples))
+
+
+PREPLAN_CONTEXTS = 300  # random contexts checked before planning (well under a second)
+
+
+def check_before_planning(compiled: CompiledRules, contexts: int = PREPLAN_CONTEXTS,
+                          seed: int = 0) -> None:
+    """Refuse (ValueError, one line) rules that suggest nothing or that clingo disagrees
+    with on any of `contexts` random contexts, naming the first such context."""
+    file = compiled.program.file
+    if compiled.suggests_nothing:
+        raise ValueError(f"{file}: the rules suggest no action in any context (no shown "
+                         "action atom is ever derived), so a rule prior would do nothing")
+    signature = compiled.signature
+    report = verify_rules(compiled, signature, random_contexts(signature, contexts, seed),
+                          max_examples=1)
+    if not report.ok:
+        d = report.examples[0]
+        raise ValueError(f"{file}: the compiled mask disagrees with clingo on "
+                         f"{report.disagreements} of {report.checked} random contexts, e.g. "
+                         f"{d.facts} (compiled {set(d.compiled) or '{}'}, clingo "
+                         f"{set(d.clingo) or '{}'}); refusing to plan with it "
+                         "(`pomcp-jax verify` lists them; --no-verify skips this check)")

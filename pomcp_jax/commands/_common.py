@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 
+from pomcp_jax import shipped
 from pomcp_jax.config import ROLLOUT_KNOWLEDGE, TREE_KNOWLEDGE, PlannerConfig, RulePrior
 
 
@@ -42,6 +43,7 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--tree-knowledge", default="legal", choices=TREE_KNOWLEDGE)
     g.add_argument("--rollout-knowledge", default="legal", choices=ROLLOUT_KNOWLEDGE)
     g.add_argument("--rules", help="ASP rule file for --tree-knowledge rules")
+    add_rules_arguments(g)
     g.add_argument("--rules-engine", default="compiled", choices=("compiled", "clingo"),
                    help="evaluate rules as compiled arrays (default) or by calling clingo "
                         "at every new node (the paper's slow path)")
@@ -55,7 +57,7 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("run")
-    g.add_argument("--episodes", type=int, default=50, help="episodes (50)")
+    g.add_argument("--episodes", type=int, default=50, help="episodes (%(default)s)")
     g.add_argument("--seed", type=int, default=0, help="seed of instances and planner (0)")
     g.add_argument("--batch", type=int, help="episodes per jitted call (default: automatic)")
     g.add_argument("--workers", type=int,
@@ -63,20 +65,50 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def rule_prior(path: str, domain, engine: str = "compiled") -> RulePrior:
-    """The rule file at `path` as a planner prior (compiled, or clingo via a callback)."""
+def add_rules_arguments(parser, verify: bool = True) -> None:
+    """`--const NAME=VALUE` (repeatable) and, for commands that plan, `--no-verify`."""
+    parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a rule file constant, as clingo's -c (overrides its "
+                             "#const; repeatable)")
+    if verify:
+        parser.add_argument("--no-verify", action="store_true",
+                            help="plan without first checking the compiled rules against "
+                                 "clingo on random contexts")
+
+
+def consts_from_args(args: argparse.Namespace) -> dict[str, int]:
+    """The `--const NAME=VALUE` options as a dict (a later one wins, as clingo's -c)."""
+    out = {}
+    for item in getattr(args, "const", None) or ():
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = int(value.strip())
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise ValueError(f"--const {item}: expected NAME=VALUE with an integer VALUE "
+                             "(e.g. --const num_rocks=4)")
+    return out
+
+
+def rule_prior(path: str, domain, engine: str = "compiled", consts: dict | None = None,
+               verify: bool = True) -> RulePrior:
+    """The rule file at `path` as a planner prior (compiled, or clingo via a callback),
+    checked against clingo before planning unless `verify` is False."""
     if domain.signature is None:
         raise ValueError(f"domain {domain.name!r} has no feature map, so no rules")
-    if not os.path.exists(path):
+    if not os.path.exists(shipped.find(path)):  # the same resolution as `verify RULES`
         raise ValueError(f"rules file not found: {path}")
-    return RulePrior.from_file(path, domain.signature, domain.num_actions, engine)
+    return RulePrior.from_file(path, domain.signature, domain.num_actions, engine,
+                               consts=consts, verify=verify)
 
 
 def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerConfig:
     """The validated planner config the options describe."""
     if args.rules and args.tree_knowledge != "rules":
         raise ValueError("--rules needs --tree-knowledge rules")
-    rules = rule_prior(args.rules, domain, args.rules_engine) if args.rules else None
+    rules = rule_prior(args.rules, domain, args.rules_engine, consts_from_args(args),
+                       not args.no_verify) if args.rules else None
     config = PlannerConfig(
         num_simulations=args.sims, num_particles=args.particles,
         tree_knowledge=args.tree_knowledge, rollout_knowledge=args.rollout_knowledge,

@@ -9,7 +9,9 @@ import numpy as np
 
 from pomcp_jax.commands._common import (
     add_domain_arguments,
+    add_rules_arguments,
     add_run_arguments,
+    consts_from_args,
     rule_prior,
     write_json,
 )
@@ -24,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_run_arguments(parser)
     parser.set_defaults(domain="rocksample", episodes=10)
     parser.add_argument("--rules", help="rule file (default: rules/<domain>_paper.lp)")
+    add_rules_arguments(parser)
     parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
     parser.add_argument("--prior-count", type=float, default=10.0)
     parser.add_argument("--prior-value", type=float, help="default: c (the paper)")
@@ -40,9 +43,12 @@ def main(args: argparse.Namespace) -> int:
     domain = domain_from_args(args)
     rules_path = args.rules or f"rules/{domain.name}_paper.lp"
     legal = PlannerConfig(num_simulations=args.sims)
-    rules = dataclasses.replace(
-        legal, tree_knowledge="rules", rules=rule_prior(rules_path, domain),
-        prior_count=args.prior_count, prior_value=args.prior_value)
+    prior = rule_prior(rules_path, domain, consts=consts_from_args(args),
+                       verify=not args.no_verify)
+    rules = dataclasses.replace(legal, tree_knowledge="rules", rules=prior,
+                                prior_count=args.prior_count, prior_value=args.prior_value)
+    for config in (legal, rules):
+        config.validate(domain)
     workers = args.workers or default_workers()
     runs = {}
     for name, config in (("legal", legal), ("rules", rules)):

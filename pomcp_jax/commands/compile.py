@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from pomcp_jax.commands.verify import add_domain_arguments, make_signature
+from pomcp_jax.commands._common import add_rules_arguments, consts_from_args
+from pomcp_jax.commands.verify import add_domain_arguments, make_signature, warn_if_empty
 
 HELP = "compile an ASP rule file against a domain and print the array program it became"
 
@@ -10,13 +11,16 @@ HELP = "compile an ASP rule file against a domain and print the array program it
 def add_arguments(parser) -> None:
     parser.add_argument("rules", help="the .lp rule file")
     add_domain_arguments(parser)
+    add_rules_arguments(parser, verify=False)
 
 
 def main(args) -> int:
     from pomcp_jax.asp import compile_rules
 
     domain, signature = make_signature(args)
-    compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions)
+    compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions,
+                             consts=consts_from_args(args))
+    warn_if_empty(compiled, args.rules)
     print(f"# domain {args.domain}: actions "
           + ", ".join(f"{i}:{n}" for i, n in enumerate(domain.action_names)))
     print("# signature: entities " + ", ".join(f"{n}={k}" for n, k in signature.entities)

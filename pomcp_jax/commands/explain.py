@@ -11,6 +11,7 @@ from pomcp_jax.commands._common import (
     add_planner_arguments,
     add_run_arguments,
     config_from_args,
+    consts_from_args,
     domain_from_args,
 )
 
@@ -33,7 +34,7 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError("explain needs --rules FILE")
     domain = domain_from_args(args)
     config = config_from_args(args, domain, record_features=True)
-    rules = compile_rules(args.rules, domain.signature)
+    rules = compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
     run = evaluate(domain, config, seed=args.seed, episodes=args.episodes, workers=1,
                    progress=not args.no_progress)
     r = run.results

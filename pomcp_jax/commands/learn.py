@@ -22,6 +22,8 @@ import argparse
 import os
 import time
 
+from pomcp_jax.commands._common import add_rules_arguments
+
 HELP = "learn ASP rules (an .lp file) from POMCP traces with an exact clingo-based learner"
 
 
@@ -54,14 +56,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=2,
                         help="head tasks learned side by side, in threads (2)")
     parser.add_argument("--reference", help="rule file to report the rule distance to")
+    add_rules_arguments(parser, verify=False)  # --const for the --reference file
     parser.add_argument("--out", required=True, help="the .lp file to write")
     parser.add_argument("--json", help="also write the report as JSON")
 
 
 def main(args: argparse.Namespace) -> int:
     import domains
-    from pomcp_jax.asp import compile_rules
-    from pomcp_jax.commands._common import write_json
+    from pomcp_jax.asp import compile_rules, parse_file
+    from pomcp_jax.commands._common import consts_from_args, write_json
     from pomcp_jax.learn.distance import distance
     from pomcp_jax.learn.examples import build_examples
     from pomcp_jax.learn.learner import learn
@@ -109,8 +112,9 @@ def main(args: argparse.Namespace) -> int:
     report = result.report()
     report["bias"] = bias_path
     report["traces"] = args.traces
-    if args.reference:
-        report["distance"] = distance(text, args.reference)
+    if args.reference:  # parsed here: its errors and constants are the reference's own
+        report["distance"] = distance(text, parse_file(args.reference,
+                                                        consts_from_args(args)))
         total = sum(d["distance"] for d in report["distance"].values())
         size = sum(d["reference_size"] for d in report["distance"].values())
         report["distance_total"] = total
