@@ -15,6 +15,7 @@ import pkgutil
 import sys
 
 from pomcp_jax import commands
+from pomcp_jax.commands._common import check_args
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_args(args)
         return int(args.run(args) or 0)
     except (ValueError, OSError) as error:
         print(f"pomcp-jax {args.command}: error: {error}", file=sys.stderr)

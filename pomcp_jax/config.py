@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import multiprocessing
 from collections.abc import Callable
 
 import jax
@@ -75,6 +76,18 @@ class RulePrior:
         return f"RulePrior({self.name})"
 
 
+def _refuse_in_worker_bootstrap() -> None:
+    """A planner started while a spawned worker imports the user's script: the script runs
+    its planning at import time (no `__main__` guard), and every worker would plan again.
+    Python's own error names neither this library nor the fix; this one does."""
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise RuntimeError(
+            "pomcp-jax: a worker process is importing your script and the script plans at "
+            "import time; with workers > 1 put the planning code under `if __name__ == "
+            "\"__main__\":` (worker processes are spawned and re-import the main script), "
+            "or pass workers=1")
+
+
 @dataclasses.dataclass(frozen=True)
 class PlannerConfig:
     """How one POMCP search, and the particle belief around it, is run.
@@ -107,6 +120,7 @@ class PlannerConfig:
 
     def validate(self, domain: Domain) -> PlannerConfig:
         """Returns the config with defaults resolved for `domain`; raises ValueError."""
+        _refuse_in_worker_bootstrap()
         if self.num_simulations < 1:
             raise ValueError(f"simulations must be >= 1, got {self.num_simulations}")
         if self.num_particles is not None and self.num_particles < 1:

@@ -36,7 +36,7 @@ def test_domains_lists_every_domain(capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["run", "--domain", "rocksample", "--sims", "0"], "simulations must be >= 1"),
+    (["run", "--domain", "rocksample", "--sims", "0"], "--sims must be >= 1"),
     (["run", "--domain", "rocksample", "--particles", "0"], "particles must be >= 1"),
     (["run", "--domain", "rocksample", "--tree-knowledge", "rules"], "needs a rules function"),
     (["run", "--domain", "rocksample", "--layout", "nowhere"], "nowhere"),

@@ -404,8 +404,7 @@ class _Parser:
                     str(node.external_type) != "false":
                 raise self.error("#external with a default value other than false "
                                  "is not supported")
-            self.externals.append(External(self.symbolic_atom(node.atom),
-                                           self.body(node.body), self.loc))
+            self.externals.append(self.external(node))
         elif kind == A.ASTType.Rule:
             fast = _simple_rule(str(node), self.loc, self.anonymous) if self.fast else None
             if fast is not None:
@@ -450,6 +449,25 @@ class _Parser:
                                                           fact=True), (), self.loc))
             return
         self.rules.append(Rule(self.symbolic_atom(head.atom, fact=not body), body, self.loc))
+
+    def external(self, node: A.AST) -> External:
+        """A declaration: clingo grounds it (see `host`), so its condition may use anything
+        clingo accepts (intervals, pools, arithmetic); only the predicate is kept exactly."""
+        symbol = node.atom.symbol if node.atom.ast_type == A.ASTType.SymbolicAtom else None
+        if symbol is not None and symbol.ast_type == A.ASTType.Pool:
+            symbol = symbol.arguments[0]
+        try:
+            atom = self.symbolic_atom(node.atom, fact=True)
+        except AspError:
+            if symbol is None or symbol.ast_type != A.ASTType.Function:
+                raise
+            atom = Atom(symbol.name, tuple(Var(f"_{next(self.anonymous)}", anonymous=True)
+                                           for _ in symbol.arguments))
+        try:
+            condition = self.body(node.body)
+        except AspError:
+            condition = ()
+        return External(atom, condition, self.loc)
 
     def choice(self, node: A.AST) -> None:
         head = node.head

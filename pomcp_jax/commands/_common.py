@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import sys
 
 from pomcp_jax import shipped
 from pomcp_jax.config import ROLLOUT_KNOWLEDGE, TREE_KNOWLEDGE, PlannerConfig, RulePrior
@@ -114,7 +116,64 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
         tree_knowledge=args.tree_knowledge, rollout_knowledge=args.rollout_knowledge,
         exploration=args.exploration, prior_count=args.prior_count,
         prior_value=args.prior_value, rules=rules, max_depth=args.max_depth, **overrides)
-    return config.validate(domain)
+    return checked(config.validate(domain), domain, getattr(args, "batch", None))
+
+
+def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerConfig:
+    """The validated config, refused when it cannot fit in memory, with a warning for a
+    belief of one particle (every observation then either keeps or empties it)."""
+    from pomcp_jax.memory import check_fits
+
+    check_fits(domain, config, batch)
+    if config.num_particles == 1:
+        print("pomcp-jax: warning: --particles 1: the belief is a single state, so POMCP "
+              "plans as if the state were known (and the belief empties on the first "
+              "unlikely observation)", file=sys.stderr)
+    return config
+
+
+# flag -> (smallest allowed value, largest or None); checked for every command that has it
+_INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
+               "sims": (1, None), "particles": (1, None), "batch": (1, None),
+               "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "size": (1, None), "rocks": (1, None)}
+_FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency")
+_OUTPUT_FILES = ("json",)
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Every numeric option in range and every output path writable, before any work starts."""
+    for name, (lo, hi) in _INT_RANGES.items():
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        flag = "--" + name.replace("_", "-")
+        if value < lo or (hi is not None and value > hi):
+            bound = f"between {lo} and {hi}" if hi is not None else f">= {lo}"
+            raise ValueError(f"{flag} must be {bound}, got {value}")
+    for name in _FINITE:
+        value = getattr(args, name, None)
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"--{name.replace('_', '-')} must be a finite number, got {value}")
+    for name in _OUTPUT_FILES:
+        if getattr(args, name, None):
+            check_output(args.__dict__[name], f"--{name}")
+
+
+def check_output(path: str, flag: str, directory: bool = False) -> None:
+    """ValueError unless `path` can be written (a file, or with `directory` a folder)."""
+    if os.path.isdir(path) and not directory:
+        raise ValueError(f"{flag} {path}: is a directory (give a file name)")
+    if os.path.exists(path) and directory and not os.path.isdir(path):
+        raise ValueError(f"{flag} {path}: exists and is not a directory")
+    parent = os.path.dirname(os.path.abspath(path))
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"{flag} {path}: {parent} is not a directory")
+    target = path if os.path.exists(path) else parent
+    if not os.access(target, os.W_OK):
+        raise ValueError(f"{flag} {path}: not writable")
 
 
 def write_json(path: str, obj) -> None:

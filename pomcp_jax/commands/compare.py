@@ -11,6 +11,7 @@ from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_rules_arguments,
     add_run_arguments,
+    checked,
     consts_from_args,
     rule_prior,
     write_json,
@@ -48,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
     rules = dataclasses.replace(legal, tree_knowledge="rules", rules=prior,
                                 prior_count=args.prior_count, prior_value=args.prior_value)
     for config in (legal, rules):
-        config.validate(domain)
+        checked(config.validate(domain), domain, args.batch)
     workers = args.workers or default_workers()
     runs = {}
     for name, config in (("legal", legal), ("rules", rules)):

@@ -22,7 +22,7 @@ import argparse
 import os
 import time
 
-from pomcp_jax.commands._common import add_rules_arguments
+from pomcp_jax.commands._common import add_rules_arguments, check_output
 
 HELP = "learn ASP rules (an .lp file) from POMCP traces with an exact clingo-based learner"
 
@@ -71,6 +71,7 @@ def main(args: argparse.Namespace) -> int:
     from pomcp_jax.learn.space import load_bias
     from pomcp_jax.traces import load_traces
 
+    check_output(args.out, "--out")
     t0 = time.perf_counter()
     traces = load_traces(args.traces)
     if args.domain and args.domain != traces.domain:

@@ -88,10 +88,12 @@ class Stages:
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import plot
     from pomcp_jax import sweep as sweeps
+    from pomcp_jax.commands._common import check_output
     from pomcp_jax.evaluate import default_workers
 
     workers = args.workers or default_workers()
     out = args.out or os.path.join("pipeline", args.domain + ("_quick" if args.quick else ""))
+    check_output(out, "--out", directory=True)
     os.makedirs(out, exist_ok=True)
     sweep = sweeps.from_dict(config(args.domain, args.quick, not args.no_paper),
                              source=os.path.join(out, "pipeline.toml"))

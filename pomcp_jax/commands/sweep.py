@@ -33,9 +33,11 @@ def default_out(sweep_name: str, quick: bool) -> str:
 
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import sweep as sweeps
+    from pomcp_jax.commands._common import check_output
 
     sweep = sweeps.load(args.config, quick=args.quick)
     out = args.out or default_out(sweep.name, args.quick)
+    check_output(out, "--out")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     only = sweeps.parse_only(args.only)

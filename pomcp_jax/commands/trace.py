@@ -13,6 +13,7 @@ from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_planner_arguments,
     add_run_arguments,
+    check_output,
     config_from_args,
     domain_from_args,
 )
@@ -36,6 +37,7 @@ def main(args: argparse.Namespace) -> int:
     domain = domain_from_args(args)
     if domain.signature is None:
         raise ValueError(f"domain {domain.name!r} has no feature map: nothing to trace")
+    check_output(args.out, "--out")
     if args.append:
         import os
 
