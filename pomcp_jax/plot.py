@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import os
+import sys
 import textwrap
 
 import numpy as np
@@ -54,17 +55,64 @@ class Series:
     points: tuple[Point, ...]
 
 
+LIST_COLUMNS = ("discounted_returns", "undiscounted_returns", "steps")
+
+
 def load(path: str) -> tuple[list[dict], dict]:
-    """The rows of a results CSV and its meta (NAME.meta.json, {} if absent)."""
+    """The rows of a results CSV and its meta (NAME.meta.json, {} if absent).
+
+    Every per-episode column is checked here, so that a damaged value is reported with the
+    file, line and column; an incomplete last line (a run cut off mid-write) is left out
+    with a warning on stderr.
+    """
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a directory, not a results CSV")
     results = read_results(path)
+    if results.repaired:
+        print(f"pomcp-jax: warning: {path}: the last line is incomplete (a run cut off while "
+              f"writing?) and is left out; {len(results.rows)} rows remain", file=sys.stderr)
     if not results.rows:
         raise ValueError(f"{path} has no finished cells to plot")
+    for line, row in enumerate(results.rows, start=2):
+        for column in LIST_COLUMNS:
+            if column in row:
+                _number_list(path, line, column, row[column])
     meta_path = os.path.splitext(path)[0] + ".meta.json"
     meta = {}
     if os.path.exists(meta_path):
         with open(meta_path) as f:
-            meta = json.load(f)
+            try:
+                meta = json.load(f)
+            except json.JSONDecodeError as error:
+                raise ValueError(f"{meta_path}: line {error.lineno} column {error.colno}: "
+                                 f"not JSON ({error.msg})") from None
     return list(results.rows), meta
+
+
+def _number_list(path: str, line: int, column: str, text: str) -> list:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: line {line}, column {column}: not a JSON list "
+                         f"({error.msg} at character {error.colno}): {text[:40]!r}") from None
+    if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"{path}: line {line}, column {column}: expected a list of numbers, "
+                         f"got {text[:40]!r}")
+    return value
+
+
+def x_values(path: str, rows: list[dict], x: str, log2: bool) -> None:
+    """ValueError naming the line unless every row has a number for `x` (> 0 on a log axis)."""
+    for line, row in enumerate(rows, start=2):
+        try:
+            value = parse_number(row[x])
+        except ValueError:
+            raise ValueError(f"{path}: line {line}, column {x}: {row[x]!r} is not a "
+                             "number") from None
+        if log2 and not value > 0:
+            raise ValueError(f"{path}: line {line}, column {x}: {row[x]!r} cannot go on a "
+                             "log2 axis (values must be > 0)")
 
 
 def settings_of(rows: list[dict]) -> list[str]:
@@ -237,6 +285,7 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
     x = x or choose_x(rows, meta)
     if x not in rows[0]:
         raise ValueError(f"{path} has no column {x!r} for the x axis")
+    x_values(path, rows, x, x in LOG2_AXES or bool(spec.get("log2")))
     kind = meta.get("kind") or ("learn" if "uncovered_pct" in rows[0] else "evaluate")
     y = y or spec.get("y") or ("uncovered_pct,distance" if kind == "learn" else "return")
     panels = [p.strip() for p in y.split(",")] if kind == "learn" else [y]

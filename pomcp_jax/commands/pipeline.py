@@ -17,6 +17,7 @@ and the learned rule set is the one the sweep itself would learn from the same r
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -67,6 +68,28 @@ def config(domain: str, quick: bool, paper: bool = True) -> dict:
             "plot": {"x": "sims"}}
 
 
+def to_toml(table: dict, prefix: str = "") -> str:
+    """TOML text of a config dict (strings, numbers, booleans, lists, nested tables), which
+    `pomcp-jax sweep` reads back as the same dict."""
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"no TOML form for {v!r}")
+
+    lines = [f"{k} = {value(v)}" for k, v in table.items() if not isinstance(v, dict)]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            name = f"{prefix}.{k}" if prefix else k
+            lines += ["", f"[{name}]", to_toml(v, name).strip("\n")]
+    return "\n".join(lines).strip("\n") + "\n"
+
+
 class Stages:
     """Runs named stages in order, timing each and printing one line per stage."""
 
@@ -95,8 +118,11 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or os.path.join("pipeline", args.domain + ("_quick" if args.quick else ""))
     check_output(out, "--out", directory=True)
     os.makedirs(out, exist_ok=True)
-    sweep = sweeps.from_dict(config(args.domain, args.quick, not args.no_paper),
-                             source=os.path.join(out, "pipeline.toml"))
+    raw = config(args.domain, args.quick, not args.no_paper)
+    source = os.path.join(out, "pipeline.toml")  # written, so that the meta names a real file
+    with open(source, "w") as f:
+        f.write(to_toml(raw))
+    sweep = sweeps.from_dict(raw, source=source)
     results = os.path.join(out, "results.csv")
     context = sweeps.Context(sweep=sweep, workers=workers, workdir=sweeps.workdir_of(results))
     learned = sweep.rules["learned"]

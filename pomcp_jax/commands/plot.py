@@ -26,11 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import plot
+    from pomcp_jax.commands._common import check_output
 
     if not os.path.exists(args.results):
         raise ValueError(f"results file not found: {args.results}")
     out = args.out or os.path.join(
         "plots", os.path.splitext(os.path.basename(args.results))[0] + ".png")
+    check_output(out, "--out")
     plot.draw(args.results, out, ci=args.ci, x=args.x, y=args.y, baseline=args.baseline,
               title=args.title)
     print(out)
