@@ -11,7 +11,17 @@ Choices (SPEC.md "Tiger" gives only the classic constants):
   discounting leaves less than 1% of a reward (the rule SPEC.md uses for RockSample).
 - `reward_range` = 110, the spread between the best (+10) and worst (-100) reward.
 - No feature map: `signature` is None and `features` returns an empty dict.
-- Knowledge is trivial: legal = preferred = all actions.
+- Every action is legal. The preferred actions are the hand policy: listen, or open the
+  free door once the belief is >= 0.95 one way (listening until one side leads by 2 gives
+  0.97); its discounted return over the 89 steps is 18.99 ± 30.42 (std, 20,000 episodes).
+- The command line's default rollouts are the preferred ones (`rollout_knowledge`). Tiger
+  never ends, so a uniform rollout opens a door every 1.5 steps and collects -45 a step on
+  average with a std of about 160 over the horizon; against that noise 4096 simulations
+  cannot tell "listen once more" from "open now" (a few points apart), and the planner
+  opened after about one listen: -68.25 ± 54.14 at 4096 simulations, 8 episodes, seed 0.
+  Neither a smaller UCB constant (c = 10: -182.0) nor a shorter horizon (depth 10: -103.5)
+  helps, since the noise comes from the first rollout steps. With hand-policy rollouts the
+  same run returns +25.40 ± 8.12 (docs/results.md).
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ LEFT, RIGHT = 0, 1  # where the tiger is
 P_HEAR_CORRECT = 0.85
 LISTEN_COST, TIGER_PENALTY, TREASURE_REWARD = -1.0, -100.0, 10.0
 DISCOUNT = 0.95
+CONFIDENT = 0.95  # the hand policy opens a door once P(tiger behind the other) >= this
 
 
 @chex.dataclass(frozen=True)
@@ -67,6 +78,7 @@ class Tiger:
     max_steps: ClassVar[int] = math.floor(math.log(0.01) / math.log(DISCOUNT))
     action_names: ClassVar[tuple[str, ...]] = ("listen", "open-left", "open-right")
     signature: ClassVar[Signature | None] = None
+    rollout_knowledge: ClassVar[str] = "preferred"  # the CLI's default; see the module doc
 
     @classmethod
     def from_options(cls) -> Tiger:
@@ -128,9 +140,11 @@ class Tiger:
 
     def preferred_actions(self, state: TigerState, summary: TigerSummary,
                           instance: TigerInstance) -> jax.Array:
-        """bool[3], all True (Tiger has no smart knowledge)."""
-        del summary
-        return self.legal_actions(state, instance)
+        """bool[3]: listen, or open the free door once the belief is >= 0.95 one way."""
+        del state, instance
+        p = summary.p_left
+        sure_left, sure_right = p >= CONFIDENT, p <= 1 - CONFIDENT
+        return jnp.stack([~(sure_left | sure_right), sure_right, sure_left])
 
     def update_summary(self, summary: TigerSummary, state: TigerState, action: jax.Array,
                        obs: jax.Array, instance: TigerInstance) -> TigerSummary:

@@ -1,5 +1,6 @@
 """Tiger: the classic constants, the listening accuracy and the reset after opening."""
 
+import json
 import math
 
 import chex
@@ -22,7 +23,7 @@ from domains.tiger import (
     TigerState,
     TigerSummary,
 )
-from pomcp_jax import rng
+from pomcp_jax import cli, rng
 
 T = Tiger()
 INST = T.sample_instance(rng.key(0))
@@ -120,10 +121,13 @@ def test_summary_from_particles_and_sample_from_summary_round_trip():
     assert_binomial(int(np.sum(drawn.tiger == LEFT)), N, 0.3)
 
 
-def test_every_action_is_legal_and_preferred_and_there_are_no_features():
+def test_every_action_is_legal_and_the_preferred_ones_are_the_hand_policy():
     s = TigerState(tiger=jnp.int32(RIGHT))
     assert T.legal_actions(s, INST).tolist() == [True, True, True]
-    assert T.preferred_actions(s, T.initial_summary(INST), INST).tolist() == [True] * 3
+    for p_left, want in ((0.5, [True, False, False]), (0.94, [True, False, False]),
+                         (0.97, [False, False, True]), (0.03, [False, True, False])):
+        summary = TigerSummary(p_left=jnp.float32(p_left))
+        assert T.preferred_actions(s, summary, INST).tolist() == want, p_left
     assert T.features(T.initial_summary(INST), s, INST) == {}
 
 
@@ -153,3 +157,16 @@ def test_step_traces_once():
     s = T.sample_state(rng.key(0), INST)
     for t in range(4):
         s, *_ = step(rng.key(t), s, jnp.int32(t % 3))
+
+
+def test_default_run_plans_near_the_hand_policy(tmp_path, capsys):
+    """`run --domain tiger --sims 4096 --episodes 8 --seed 0` (the issue's command): the hand
+    policy (listen until one side leads by 2) returns 18.99 ± 30.42; uniform rollouts gave
+    -68.25 here. With the domain's rollouts the run measured +25.40 ± 8.12."""
+    out = tmp_path / "tiger.json"
+    code = cli.main(["run", "--domain", "tiger", "--sims", "4096", "--episodes", "8",
+                     "--seed", "0", "--no-progress", "--json", str(out)])
+    assert code == 0
+    summary = json.loads(out.read_text())
+    assert summary["config"]["rollout_knowledge"] == "preferred"
+    assert summary["discounted_return_mean"] > 19.0 - 9.0, summary["discounted_return_mean"]

@@ -43,7 +43,8 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--sims", type=int, default=4096, help="simulations per step (4096)")
     g.add_argument("--particles", type=int, help="belief particles (default = --sims)")
     g.add_argument("--tree-knowledge", default="legal", choices=TREE_KNOWLEDGE)
-    g.add_argument("--rollout-knowledge", default="legal", choices=ROLLOUT_KNOWLEDGE)
+    g.add_argument("--rollout-knowledge", choices=ROLLOUT_KNOWLEDGE,
+                   help="what rollouts draw from (default: the domain's, legal for most)")
     g.add_argument("--rules", help="ASP rule file for --tree-knowledge rules")
     add_rules_arguments(g)
     g.add_argument("--rules-engine", default="compiled", choices=("compiled", "clingo"),
@@ -113,7 +114,9 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
                        not args.no_verify) if args.rules else None
     config = PlannerConfig(
         num_simulations=args.sims, num_particles=args.particles,
-        tree_knowledge=args.tree_knowledge, rollout_knowledge=args.rollout_knowledge,
+        tree_knowledge=args.tree_knowledge,
+        rollout_knowledge=args.rollout_knowledge or getattr(domain, "rollout_knowledge",
+                                                            "legal"),
         exploration=args.exploration, prior_count=args.prior_count,
         prior_value=args.prior_value, rules=rules, max_depth=args.max_depth, **overrides)
     return checked(config.validate(domain), domain, getattr(args, "batch", None))
