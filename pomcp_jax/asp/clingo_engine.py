@@ -90,6 +90,8 @@ class ClingoEngine:
             arr = np.asarray(features[pred.name])
             truth = arr[..., None] == np.asarray(vals) if vals is not None else arr.astype(bool)
             parts.append(np.where(truth, lits, -lits).ravel())
+        if not parts:  # the rules read no feature
+            return []
         flat = np.concatenate(parts)
         return flat[flat != 0].tolist()
 
