@@ -24,7 +24,8 @@ Config format (see experiments/README.md):
     [planner] fixed planner settings (sims, particles, knowledge, rollout_knowledge,
               prior_count, prior_value, exploration, max_depth, rules_engine)
     [run]     episodes, first_episode, seed, batch
-    [rules]   NAME = "file.lp" or NAME = {learn recipe}; knowledge "rules:NAME" uses it
+    [rules]   NAME = "file.lp", NAME = {file = "x.lp", const = {n = 4}} (clingo's -c) or
+              NAME = {learn recipe}; knowledge "rules:NAME" uses it
     [traces]  / [learn]  the learning step (learn sweeps and learned rule sets)
     [grid]    axes: a non-empty list per setting; the last listed varies fastest
     [plot]    x, y, baseline, title, log2
@@ -103,6 +104,7 @@ class RuleSet:
     path: str | None = None
     sha: str | None = None
     recipe: dict | None = None
+    consts: tuple[tuple[str, int], ...] = ()  # `const = {NAME = VALUE}`: clingo's -c
 
     @property
     def identity(self) -> str:
@@ -351,6 +353,20 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
             path = _find_file(spec, source)
             with open(path, "rb") as f:
                 out[name] = RuleSet(name, path=spec, sha=digest(f.read().decode()))
+        elif isinstance(spec, dict) and "file" in spec:  # {file = "x.lp", const = {n = 4}}
+            _only(spec, ("file", "const"), f"key in [rules.{name}]")
+            consts = spec.get("const", {})
+            if not isinstance(consts, dict) or not all(
+                    isinstance(v, int) and not isinstance(v, bool) for v in consts.values()):
+                raise ValueError(f"[rules.{name}] const must be a table of integers, e.g. "
+                                 "const = {num_rocks = 4}")
+            path = _find_file(spec["file"], source)
+            with open(path, "rb") as f:
+                text = f.read().decode()
+            pairs = tuple(sorted(consts.items()))
+            out[name] = RuleSet(name, path=spec["file"], consts=pairs,
+                                sha=digest(text + canonical(dict(pairs))) if pairs
+                                else digest(text))
         elif isinstance(spec, dict):
             _only(spec, ("traces", "learn"), f"key in [rules.{name}]")
             traces = _with_defaults(spec.get("traces", {}), TRACE_DEFAULTS,
@@ -360,7 +376,7 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
             out[name] = RuleSet(name, recipe={"traces": traces, "learn": learn})
         else:
             # A user error (one line from the CLI), hence ValueError.
-            raise ValueError(  # noqa: TRY004
+            raise ValueError(
                 f"[rules] {name} must be a file name or a learning table")
     return out
 
@@ -677,9 +693,10 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
     domain = domain_of(context.sweep, s)
     rules = None
     if s["rules"]:
-        path = rules_path(context.sweep.rules[s["rules"]], context)
-        rules = RulePrior.from_file(path, domain.signature, domain.num_actions,
-                                    s["rules_engine"])
+        ruleset = context.sweep.rules[s["rules"]]
+        rules = RulePrior.from_file(rules_path(ruleset, context), domain.signature,
+                                    domain.num_actions, s["rules_engine"],
+                                    consts=dict(ruleset.consts))
     config = PlannerConfig(
         num_simulations=s["sims"], num_particles=s["particles"],
         tree_knowledge="rules" if s["rules"] else s["knowledge"],

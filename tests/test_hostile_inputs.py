@@ -377,3 +377,30 @@ def test_results_docs_state_tigers_default_run_and_the_hand_policy():
     assert "run --domain tiger --sims 4096 --episodes 8 --seed 0" in text
     assert "18.99" in text  # the hand policy's value
 
+
+
+def test_sweep_configs_give_rule_files_constants(tmp_path, capsys):
+    from pomcp_jax import sweep as sweeps
+
+    rules = write(tmp_path, "wild.lp", WILD)
+    config = write(tmp_path, "s.toml", textwrap.dedent(f"""\
+        [sweep]
+        name = "wild"
+        [domain]
+        name = "rocksample"
+        size = 12
+        rocks = 4
+        [rules.wild]
+        file = "{rules}"
+        const = {{num_rocks = 4}}
+        [grid]
+        knowledge = ["legal", "rules:wild"]
+        """))
+    sweep = sweeps.load(config)
+    assert sweep.rules["wild"].consts == (("num_rocks", 4),)
+    prior = RulePrior.from_file(rules, ROCKSAMPLE.signature, ROCKSAMPLE.num_actions,
+                                consts=dict(sweep.rules["wild"].consts))
+    assert prior.name == rules
+    text = (tmp_path / "s.toml").read_text()
+    bad = write(tmp_path, "b.toml", text.replace("num_rocks = 4", 'num_rocks = "four"'))
+    one_line_error(capsys, cli.main(["sweep", bad, "--list"]), "[rules.wild] const")

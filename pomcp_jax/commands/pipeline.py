@@ -49,16 +49,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, help="processes (default: one per core)")
     parser.add_argument("--no-paper", action="store_true",
                         help="leave the paper's hand-written rules out of the evaluation")
+    parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
+                        help="a constant of the paper's rule file, as clingo's -c "
+                             "(repeatable)")
 
 
-def config(domain: str, quick: bool, paper: bool = True) -> dict:
-    """The sweep config (as parsed TOML) of the evaluation stage."""
+def config(domain: str, quick: bool, paper: bool = True, consts: dict | None = None) -> dict:
+    """The sweep config (as parsed TOML) of the evaluation stage; `consts` are the paper
+    file's `-c` constants."""
     spec, preset = DOMAINS[domain], PRESETS["quick" if quick else "default"]
     rules = {"learned": {"traces": {**preset["traces"], "seed": 1000},
                          "learn": {"select": "above_mean"}}}
     knowledge = ["legal", "rules:learned"]
     if paper:
-        rules["paper"] = spec["paper"]
+        rules["paper"] = {"file": spec["paper"], "const": consts} if consts else spec["paper"]
         knowledge.append("rules:paper")
     return {"sweep": {"name": f"pipeline_{domain}", "figure": f"pipeline: {domain}, "
                       "POMCP with and without the learned rules"},
@@ -111,14 +115,14 @@ class Stages:
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import plot
     from pomcp_jax import sweep as sweeps
-    from pomcp_jax.commands._common import check_output
+    from pomcp_jax.commands._common import check_output, consts_from_args
     from pomcp_jax.evaluate import default_workers
 
     workers = args.workers or default_workers()
     out = args.out or os.path.join("pipeline", args.domain + ("_quick" if args.quick else ""))
     check_output(out, "--out", directory=True)
     os.makedirs(out, exist_ok=True)
-    raw = config(args.domain, args.quick, not args.no_paper)
+    raw = config(args.domain, args.quick, not args.no_paper, consts_from_args(args))
     source = os.path.join(out, "pipeline.toml")  # written, so that the meta names a real file
     with open(source, "w") as f:
         f.write(to_toml(raw))
