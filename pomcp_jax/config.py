@@ -52,14 +52,21 @@ class RulePrior:
     def _from_file(cls, path: str, signature, num_actions: int, engine: str,
                    consts: tuple[tuple[str, int], ...], verify: bool) -> RulePrior:
         from pomcp_jax.asp import check_before_planning, clingo_mask_fn, compile_rules
+        from pomcp_jax.asp.verify import SUGGESTS_NOTHING
 
         if engine not in ("compiled", "clingo"):
             raise ValueError(f"unknown rules engine {engine!r}; choose compiled or clingo")
-        compiled = compile_rules(path, signature, num_actions, consts=dict(consts))
-        if verify:
-            check_before_planning(compiled)
-        fn = compiled.mask if engine == "compiled" else clingo_mask_fn(
-            compiled.program, signature, num_actions)
+        if engine == "clingo":  # clingo is the reference: nothing to check it against
+            fn = clingo_mask_fn(path, signature, num_actions, consts=dict(consts))
+            if not fn.engine.actions:
+                raise ValueError(f"{path}: {SUGGESTS_NOTHING}")
+        else:
+            compiled = compile_rules(path, signature, num_actions, consts=dict(consts))
+            if verify:
+                check_before_planning(compiled)
+            elif compiled.suggests_nothing:
+                raise ValueError(f"{path}: {SUGGESTS_NOTHING}")
+            fn = compiled.mask
         name = path if engine == "compiled" else f"clingo:{path}"
         # the workers rebuild it from the recipe; this process has verified it already
         return cls(fn, name=name, recipe=(path, signature, num_actions, engine, consts, False))

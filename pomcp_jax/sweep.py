@@ -566,6 +566,7 @@ class Context:
     workers: int
     workdir: str
     progress: bool = False
+    verify: bool = True  # check each rule file against clingo before planning with it
 
 
 CellRunner = Callable[[Cell, Context], dict]
@@ -612,12 +613,13 @@ def select(sweep: Sweep, only: dict[str, set[str]] | None) -> list[Cell]:
 
 def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: int = 1,
         progress: bool = True, log: Callable[[str], None] | None = None,
-        only: dict[str, set[str]] | None = None) -> Report:
+        only: dict[str, set[str]] | None = None, verify: bool = True) -> Report:
     """Runs every cell of `sweep` (or those matching `only`) not yet in `out`, appending each
     row as it finishes.
 
     `runner(cell, context) -> metrics` defaults to `evaluate_cell` / `learn_cell` by kind;
-    tests inject a cheap one.
+    tests inject a cheap one. `verify` False skips the check of each rule file against
+    clingo before planning with it.
     """
     log = log or (lambda text: None)
     runner = runner or (learn_cell if sweep.kind == "learn" else evaluate_cell)
@@ -641,7 +643,8 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
         if len(todo) < len(cells):
             log(f"{len(cells) - len(todo)} of {len(cells)} cells already in {out}; "
                 f"running {len(todo)}")
-        context = Context(sweep=sweep, workers=workers, workdir=workdir_of(out))
+        context = Context(sweep=sweep, workers=workers, workdir=workdir_of(out),
+                          verify=verify)
         with Progress(len(todo), "cells", enabled=progress and bool(todo)) as bar:
             for cell in todo:
                 metrics = runner(cell, context)
@@ -696,7 +699,7 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
         ruleset = context.sweep.rules[s["rules"]]
         rules = RulePrior.from_file(rules_path(ruleset, context), domain.signature,
                                     domain.num_actions, s["rules_engine"],
-                                    consts=dict(ruleset.consts))
+                                    consts=dict(ruleset.consts), verify=context.verify)
     config = PlannerConfig(
         num_simulations=s["sims"], num_particles=s["particles"],
         tree_knowledge="rules" if s["rules"] else s["knowledge"],

@@ -50,11 +50,15 @@ def _no_planning(*args, **kwargs):
     raise ValueError("planned")
 
 
-def one_line_error(capsys, code, *names) -> str:
+def one_line_error(capsys, code, *names, preamble: bool = False) -> str:
+    """The error line; with `preamble` the command may have said what it starts first."""
     captured = capsys.readouterr()
     err = captured.err.strip()
     assert code == 2, (captured.out, err)
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "Traceback" not in err, err
+    if preamble:
+        err = err.splitlines()[-1]
+    assert len(err.splitlines()) == 1 and err.startswith("pomcp-jax "), err
     for name in names:
         assert name in err, (name, err)
     return err
@@ -99,6 +103,11 @@ def test_const_overrides_the_files_own_const_and_bad_values_are_one_line(tmp_pat
     marked = write(tmp_path, "o.lp", "#const k=70. [override] sample(R) :- guess(R,V), V >= k.")
     one_line_error(capsys, cli.main(["compile", marked, *ROCKS, "--const", "k=1"]), marked,
                    "[override]")
+
+
+def test_const_without_a_rule_file_is_one_line(capsys):
+    one_line_error(capsys, cli.main(["run", "--domain", "tiger", "--const", "n=1"]),
+                   "--const", "--rules")
 
 
 def test_rule_prior_api_takes_consts_and_pickles_them(tmp_path):
@@ -404,3 +413,29 @@ def test_sweep_configs_give_rule_files_constants(tmp_path, capsys):
     text = (tmp_path / "s.toml").read_text()
     bad = write(tmp_path, "b.toml", text.replace("num_rocks = 4", 'num_rocks = "four"'))
     one_line_error(capsys, cli.main(["sweep", bad, "--list"]), "[rules.wild] const")
+
+
+def test_sweeps_verify_each_rule_file_before_planning_unless_told_not_to(tmp_path,
+                                                                       monkeypatch, capsys):
+    RulePrior._from_file.cache_clear()
+    monkeypatch.setattr(verify_module.ClingoEngine, "__call__",
+                        lambda self, one: np.zeros(self.num_actions, bool))
+    monkeypatch.setattr(EVALUATE, "evaluate", _no_planning)
+    config = write(tmp_path, "s.toml", textwrap.dedent("""\
+        [sweep]
+        name = "v"
+        [domain]
+        name = "battery"
+        length = 20
+        [run]
+        episodes = 1
+        [rules]
+        paper = "rules/battery_paper.lp"
+        [grid]
+        knowledge = ["rules:paper"]
+        """))
+    out = str(tmp_path / "v.csv")
+    one_line_error(capsys, cli.main(["sweep", config, "--out", out, "--no-progress"]),
+                   "disagrees with clingo", preamble=True)
+    one_line_error(capsys, cli.main(["sweep", config, "--out", out, "--no-progress",
+                                     "--no-verify"]), "planned", preamble=True)

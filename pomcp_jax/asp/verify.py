@@ -156,6 +156,8 @@ def verify_rules(rules: str | os.PathLike | Program | CompiledRules, signature: 
     return VerifyReport(total, bad, tuple(examples))
 
 
+SUGGESTS_NOTHING = "the rules suggest no action in any context (no shown action atom is ever " \
+    "derived)"
 PREPLAN_CONTEXTS = 300  # random contexts checked before planning (well under a second)
 
 
@@ -165,8 +167,7 @@ def check_before_planning(compiled: CompiledRules, contexts: int = PREPLAN_CONTE
     with on any of `contexts` random contexts, naming the first such context."""
     file = compiled.program.file
     if compiled.suggests_nothing:
-        raise ValueError(f"{file}: the rules suggest no action in any context (no shown "
-                         "action atom is ever derived), so a rule prior would do nothing")
+        raise ValueError(f"{file}: {SUGGESTS_NOTHING}, so a rule prior would do nothing")
     signature = compiled.signature
     report = verify_rules(compiled, signature, random_contexts(signature, contexts, seed),
                           max_examples=1)

@@ -110,6 +110,8 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
     """The validated planner config the options describe."""
     if args.rules and args.tree_knowledge != "rules":
         raise ValueError("--rules needs --tree-knowledge rules")
+    if args.const and not args.rules:
+        raise ValueError("--const sets constants of a rule file: it needs --rules FILE")
     rules = rule_prior(args.rules, domain, args.rules_engine, consts_from_args(args),
                        not args.no_verify) if args.rules else None
     config = PlannerConfig(

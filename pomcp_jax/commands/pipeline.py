@@ -52,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
                         help="a constant of the paper's rule file, as clingo's -c "
                              "(repeatable)")
+    parser.add_argument("--no-verify", action="store_true",
+                        help="evaluate without first checking each rule file against clingo "
+                             "(the verify stage still runs)")
 
 
 def config(domain: str, quick: bool, paper: bool = True, consts: dict | None = None) -> dict:
@@ -145,7 +148,8 @@ def main(args: argparse.Namespace) -> int:
     report = stages.run("verify", sweeps.cli, verify_argv)
     with open(os.path.join(out, "verify.txt"), "w") as f:
         f.write(report)
-    stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers))
+    stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers,
+                                             not args.no_verify))
     rows, _ = plot.load(results)
     table = plot.table(rows, "sims", "legal")
     figure = stages.run("plot", plot.draw, results, os.path.join(out, "plot.png"))
@@ -158,9 +162,9 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(sweeps, sweep, results: str, workers: int) -> str:
+def _evaluate(sweeps, sweep, results: str, workers: int, verify: bool = True) -> str:
     report = sweeps.run(sweep, results, workers=workers,
-                        log=lambda text: print(text, file=sys.stderr))
+                        log=lambda text: print(text, file=sys.stderr), verify=verify)
     return f"({report.ran} cells run, {report.skipped} reused)"
 
 

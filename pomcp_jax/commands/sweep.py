@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--list", action="store_true",
                         help="print the cells (id, done?, settings) and exit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-verify", action="store_true",
+                        help="plan without first checking each rule file against clingo")
 
 
 def default_out(sweep_name: str, quick: bool) -> str:
@@ -52,7 +54,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"sweep {sweep.name} ({sweep.kind}, {len(sweep.cells())} cells) -> {out}",
           file=sys.stderr)
     report = sweeps.run(sweep, out, workers=workers, progress=not args.no_progress,
-                        log=lambda text: print(text, file=sys.stderr), only=only)
+                        log=lambda text: print(text, file=sys.stderr), only=only,
+                        verify=not args.no_verify)
     print(f"{out}: {report.ran} cells run, {report.skipped} already there, "
           f"{report.total} in all ({report.seconds:.1f} s)")
     return 0

@@ -46,9 +46,10 @@ def add_arguments(parser) -> None:
 
 def warn_if_empty(compiled, path: str) -> None:
     """A file whose rules derive no shown action atom works, but suggests nothing: say so."""
+    from pomcp_jax.asp.verify import SUGGESTS_NOTHING
+
     if compiled.suggests_nothing:
-        print(f"pomcp-jax: warning: {path}: the rules suggest no action in any context (no "
-              "shown action atom is ever derived)", file=sys.stderr)
+        print(f"pomcp-jax: warning: {path}: {SUGGESTS_NOTHING}", file=sys.stderr)
 
 
 def main(args) -> int:
