@@ -84,10 +84,13 @@ def declared_atoms(ctl: clingo.Control, program: Program, signature: Signature) 
 
 
 def declared_externals(program: Program, signature: Signature) -> Declared:
-    """`declared_atoms` of a fresh grounding without context (nothing when none declared)."""
+    """`declared_atoms` of a grounding without context, grounded as `ClingoEngine` grounds
+    it (the undeclared features as externals), so that a declaration whose condition reads
+    another feature means the same to both (nothing when none is declared)."""
     if not program.externals:
         return {}
     ctl = control(program)
+    ctl.add("base", [], external_declarations(program, signature))
     ctl.ground([("base", [])])
     return declared_atoms(ctl, program, signature)
 
