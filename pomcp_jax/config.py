@@ -67,7 +67,8 @@ class RulePrior:
             elif compiled.suggests_nothing:
                 raise ValueError(f"{path}: {SUGGESTS_NOTHING}")
             fn = compiled.mask
-        name = path if engine == "compiled" else f"clingo:{path}"
+        name = (path if engine == "compiled" else f"clingo:{path}") + "".join(
+            f" -c {k}={v}" for k, v in consts)
         # the workers rebuild it from the recipe; this process has verified it already
         return cls(fn, name=name, recipe=(path, signature, num_actions, engine, consts, False))
 

@@ -409,7 +409,7 @@ def test_sweep_configs_give_rule_files_constants(tmp_path, capsys):
     assert sweep.rules["wild"].consts == (("num_rocks", 4),)
     prior = RulePrior.from_file(rules, ROCKSAMPLE.signature, ROCKSAMPLE.num_actions,
                                 consts=dict(sweep.rules["wild"].consts))
-    assert prior.name == rules
+    assert prior.name == f"{rules} -c num_rocks=4"
     text = (tmp_path / "s.toml").read_text()
     bad = write(tmp_path, "b.toml", text.replace("num_rocks = 4", 'num_rocks = "four"'))
     one_line_error(capsys, cli.main(["sweep", bad, "--list"]), "[rules.wild] const")
