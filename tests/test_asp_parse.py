@@ -85,3 +85,31 @@ def test_parser_reads_consts_externals_shows_facts_choices_and_weak_constraints(
 def test_strict_choice_bounds_become_inclusive_bounds():
     prog = parse_text("1 < { a ; b ; c } < 3.")
     assert (prog.choices[0].lower, prog.choices[0].upper) == (2, 2)
+
+
+def _walked(text: str):
+    """The Program the AST walk alone gives (no fast path for common rules)."""
+    import clingo.ast as A
+
+    from pomcp_jax.asp import parse as P
+
+    statements = []
+    A.parse_string(P.prepare(text, "<string>", None), statements.append)
+    parser = P._Parser("<string>", {}, fast=False)
+    parser.definitions(statements)
+    for statement in statements:
+        parser.statement(statement)
+    return parser.program(text)
+
+
+def test_the_fast_path_for_common_rules_reads_them_as_the_ast_walk_does():
+    import random
+
+    from test_asp_equivalence import _Gen
+
+    texts = [p.read_text() for p in sorted(pathlib.Path("rules").glob("*.lp"))]
+    texts += [_Gen(random.Random(i)).program() for i in range(60)]
+    texts.append("sample(R) :- guess(R,V), V >= 5, not sampled(R), dist(R,_), _ = 3.\n"
+                 "east :- not sampled(_). p(-3). q(X) :- dist(X,-2), X != 1.")
+    for text in texts:
+        assert parse_text(text) == _walked(text), text
