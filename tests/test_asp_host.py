@@ -173,3 +173,11 @@ def test_cli_verifies_the_authors_battery_file_with_no_disagreement(capsys):
     out = capsys.readouterr().out
     assert code == 0, out
     assert "disagreements: 0" in out
+
+
+def test_undeclared_context_atoms_are_listed_for_explanations():
+    from pomcp_jax.asp.host import undeclared
+
+    compiled = compile_rules("rules/battery_authors.lp", BATTERY)
+    ctx = _battery_context([100] + [50] * 10, dist_next=9, at_station=True)
+    assert undeclared(dict(compiled.declared), BATTERY, ctx) == ["dist_next(9)", "guess(0,100)"]

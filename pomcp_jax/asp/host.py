@@ -83,6 +83,28 @@ def declared_atoms(ctl: clingo.Control, program: Program, signature: Signature) 
     return out
 
 
+def undeclared(declared: Declared, signature: Signature, features) -> list[str]:
+    """The context atoms of one unbatched context that the file's `#external`s do not
+    declare (false for the rules), as ASP text; for explanations."""
+    sizes = dict(signature.entities)
+    out = []
+    for name, table in declared.items():
+        pred = signature.feature(name)
+        arr = np.asarray(features[name])
+        for index in itertools.product(*(range(sizes[d]) for d in pred.args)):
+            args = list(index)
+            if pred.value is None:
+                if not arr[index] or table[index]:
+                    continue
+            else:
+                value = int(arr[index])
+                if table[index + (signature.value_range(pred.value).index(value),)]:
+                    continue
+                args.append(value)
+            out.append(f"{name}({','.join(map(str, args))})" if args else name)
+    return out
+
+
 def declared_externals(program: Program, signature: Signature) -> Declared:
     """`declared_atoms` of a grounding without context, grounded as `ClingoEngine` grounds
     it (the undeclared features as externals), so that a declaration whose condition reads

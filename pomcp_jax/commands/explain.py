@@ -28,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax.asp import compile_rules, context_facts
+    from pomcp_jax.asp.host import undeclared
     from pomcp_jax.evaluate import evaluate
 
     if not args.rules:
@@ -50,6 +51,9 @@ def main(args: argparse.Namespace) -> int:
             print(f"step {t}: took {names[r.actions[e, t]]} -> reward {r.rewards[e, t]:g}, "
                   f"observation {r.observations[e, t]}")
             print(f"  features: {context_facts(features, domain.signature)}")
+            hidden = undeclared(dict(rules.declared), domain.signature, features)
+            if hidden:
+                print(f"  not declared #external (false for the rules): {', '.join(hidden)}")
             print(f"  suggested: {', '.join(suggested) or '(none)'}")
             for loc, head, atoms in rules.fired(features):
                 shown = ", ".join(_atom(head, a) for a in atoms)
