@@ -149,6 +149,17 @@ def test_include_resolves_against_the_including_file_from_any_directory(tmp_path
                    "nowhere.lp")
 
 
+def test_included_files_clingo_would_abort_on_are_refused_naming_them(tmp_path, capsys):
+    bom = write(tmp_path, "bom.lp", "\ufeffeast.\n")
+    top = write(tmp_path, "top.lp", '#include "bom.lp".\n')
+    one_line_error(capsys, cli.main(["compile", top, *ROCKS]), bom, "byte order mark")
+    accent = write(tmp_path, "accent.lp", "east :- pré.\n")
+    top = write(tmp_path, "top2.lp", '#include "accent.lp".\n')
+    one_line_error(capsys, cli.main(["compile", top, *ROCKS]), f"{accent}:1", "non-ASCII")
+    loop = write(tmp_path, "loop.lp", '#include "loop.lp".\neast.\n')
+    assert cli.main(["compile", loop, *ROCKS]) == 0  # clingo includes a file once
+
+
 def test_utf8_bom_is_read_and_non_ascii_code_is_one_line(tmp_path, capsys):
     bom = write(tmp_path, "bom.lp", "\ufeffsample(R) :- guess(R,V), V >= 70. % é ok\n")
     assert cli.main(["compile", bom, *ROCKS]) == 0

@@ -27,6 +27,10 @@ class AspError(ValueError):
 def read_file(path: str) -> tuple[str, str]:
     """`(resolved path, text)` of a rule file; every unreadable case is an `AspError`."""
     resolved = shipped.find(path)
+    return resolved, _decode(resolved, path).removeprefix("\ufeff")
+
+
+def _decode(resolved: str, path: str) -> str:
     if os.path.isdir(resolved):
         raise AspError(f"{path}: is a directory, not a rule file")
     try:
@@ -43,7 +47,7 @@ def read_file(path: str) -> tuple[str, str]:
         line = data[:error.start].count(b"\n") + 1
         raise AspError(f"{path}:{line}: not UTF-8 text (byte 0x{data[error.start]:02x}); "
                        "is this a rule file?") from None
-    return resolved, text.removeprefix("\ufeff")
+    return text
 
 
 _LONG_NUMBER = re.compile(r"\d{10}")
@@ -51,7 +55,22 @@ _TOKEN = re.compile(r'%\*.*?\*%|%[^\n]*|"(?:[^"\\\n]|\\.)*"|#include\b'
                     r"|_*[A-Za-z][A-Za-z0-9_']*|\d+|.", re.DOTALL)
 
 
-def prepare(text: str, file: str, base_dir: str | None) -> str:
+def _check_included(path: str, seen: set[str]) -> None:
+    """An included file is read by clingo itself: refuse what would abort it (a BOM, bytes
+    that are not UTF-8, non-ASCII code) or wrap silently, naming that file; then its own
+    includes, against its folder."""
+    real = os.path.realpath(path)
+    if real in seen:
+        return
+    seen.add(real)
+    text = _decode(path, path)
+    if text.startswith("\ufeff"):
+        raise AspError(f"{path}: starts with a UTF-8 byte order mark, which clingo cannot "
+                       "read in an included file; remove it")
+    prepare(text, path, os.path.dirname(path) or ".", seen)
+
+
+def prepare(text: str, file: str, base_dir: str | None, seen: set[str] | None = None) -> str:
     """Checked text for clingo: refuses non-ASCII code and 32-bit overflow, fixes includes.
 
     Comments may hold any text; outside them every character must be ASCII (clingo's
@@ -81,6 +100,7 @@ def prepare(text: str, file: str, base_dir: str | None) -> str:
                 target = os.path.join(os.path.abspath(base_dir), target)
             if not os.path.isfile(target):
                 raise AspError(f"{file}:{line}: #include {token}: file not found ({target})")
+            _check_included(target, set() if seen is None else seen)
             token = '"' + target.replace("\\", "\\\\") + '"'
         if not token.isspace() and not comment:
             include = token == "#include"
