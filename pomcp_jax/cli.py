@@ -18,8 +18,15 @@ from pomcp_jax import commands
 from pomcp_jax.commands._common import check_args
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line, as every other user error (exit status 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pomcp-jax",
         description="Batch POMCP in JAX with ASP rules learned from its own traces.",
     )

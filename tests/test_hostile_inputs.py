@@ -58,7 +58,7 @@ def one_line_error(capsys, code, *names, preamble: bool = False) -> str:
     assert "Traceback" not in err, err
     if preamble:
         err = err.splitlines()[-1]
-    assert len(err.splitlines()) == 1 and err.startswith("pomcp-jax "), err
+    assert len(err.splitlines()) == 1 and err.startswith("pomcp-jax"), err
     for name in names:
         assert name in err, (name, err)
     return err
@@ -277,6 +277,17 @@ def test_rule_paths_resolve_alike_for_every_command(tmp_path, monkeypatch, capsy
 def test_bad_numbers_are_one_line_naming_the_flag(extra, names, capsys):
     one_line_error(capsys, cli.main(["run", "--domain", "tiger", "--no-progress", *extra]),
                    *names)
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["run", "--domain", "tiger", "--seed", "abc"], ["--seed", "invalid int value"]),
+    (["run", "--domain", "tiger", "--bogus"], ["--bogus"]),
+    (["run", "--domain", "chess"], ["--domain", "chess"]),
+])
+def test_option_syntax_errors_are_one_line_too(argv, names, capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(argv)
+    one_line_error(capsys, stop.value.code, *names, "--help")
 
 
 def test_a_configuration_too_big_for_memory_is_refused_with_the_figure(capsys):
