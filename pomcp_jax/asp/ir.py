@@ -198,7 +198,8 @@ class External:
 
 @dataclasses.dataclass(frozen=True)
 class Program:
-    """A parsed rule file. `text` is the source, handed unchanged to clingo by the verifier."""
+    """A parsed rule file. `text` is the checked source (relative `#include`s made absolute),
+    which the verifier hands to clingo with `clingo_args`."""
 
     rules: tuple[Rule, ...]
     constraints: tuple[Constraint, ...]

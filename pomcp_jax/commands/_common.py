@@ -162,7 +162,7 @@ def check_args(args: argparse.Namespace) -> None:
             raise ValueError(f"--{name.replace('_', '-')} must be a finite number, got {value}")
     for name in _OUTPUT_FILES:
         if getattr(args, name, None):
-            check_output(args.__dict__[name], f"--{name}")
+            check_output(getattr(args, name), f"--{name}")
 
 
 def check_output(path: str, flag: str, directory: bool = False) -> None:
