@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
+import multiprocessing
 from collections.abc import Callable
 
 import jax
@@ -34,24 +36,44 @@ class RulePrior:
         self._recipe = recipe
 
     @classmethod
-    @functools.lru_cache(maxsize=64)
-    def from_file(cls, path: str, signature, num_actions: int,
-                  engine: str = "compiled") -> RulePrior:
+    def from_file(cls, path: str, signature, num_actions: int, engine: str = "compiled",
+                  consts: dict[str, int] | None = None, verify: bool = True) -> RulePrior:
         """The rules of `path`, compiled to arrays or (engine="clingo") solved by clingo.
 
-        Memoized per process, so that configs unpickled in a worker compare equal (and hit
-        the same jit cache entry) as long as they name the same file.
+        `consts` are clingo's `-c NAME=VALUE`. With `verify` (the default) the compiled mask
+        is first checked against clingo on a few hundred random contexts and any
+        disagreement is a ValueError naming the context: no file plans with a mask clingo
+        disagrees with. A file that suggests no action is a ValueError too. Memoized per
+        process, so that configs unpickled in a worker compare equal (and hit the same jit
+        cache entry) as long as they name the same file.
         """
-        from pomcp_jax.asp import clingo_mask_fn, compile_rules
+        return cls._from_file(path, signature, num_actions, engine,
+                              tuple(sorted((consts or {}).items())), verify)
 
-        if engine == "clingo":
-            fn = clingo_mask_fn(path, signature, num_actions)
-        elif engine == "compiled":
-            fn = compile_rules(path, signature).mask
-        else:
+    @classmethod
+    @functools.lru_cache(maxsize=64)
+    def _from_file(cls, path: str, signature, num_actions: int, engine: str,
+                   consts: tuple[tuple[str, int], ...], verify: bool) -> RulePrior:
+        from pomcp_jax.asp import check_before_planning, clingo_mask_fn, compile_rules
+        from pomcp_jax.asp.verify import SUGGESTS_NOTHING
+
+        if engine not in ("compiled", "clingo"):
             raise ValueError(f"unknown rules engine {engine!r}; choose compiled or clingo")
-        name = path if engine == "compiled" else f"clingo:{path}"
-        return cls(fn, name=name, recipe=(path, signature, num_actions, engine))
+        if engine == "clingo":  # clingo is the reference: nothing to check it against
+            fn = clingo_mask_fn(path, signature, num_actions, consts=dict(consts))
+            if not fn.engine.actions:
+                raise ValueError(f"{path}: {SUGGESTS_NOTHING}")
+        else:
+            compiled = compile_rules(path, signature, num_actions, consts=dict(consts))
+            if verify:
+                check_before_planning(compiled)
+            elif compiled.suggests_nothing:
+                raise ValueError(f"{path}: {SUGGESTS_NOTHING}")
+            fn = compiled.mask
+        name = (path if engine == "compiled" else f"clingo:{path}") + "".join(
+            f" -c {k}={v}" for k, v in consts)
+        # the workers rebuild it from the recipe; this process has verified it already
+        return cls(fn, name=name, recipe=(path, signature, num_actions, engine, consts, False))
 
     def __call__(self, features: Features) -> jax.Array:
         return self.fn(features)
@@ -59,10 +81,22 @@ class RulePrior:
     def __reduce__(self):
         if self._recipe is None:
             raise TypeError(f"{self!r} was not built from a file and cannot be pickled")
-        return (RulePrior.from_file, self._recipe)
+        return (RulePrior._from_file, self._recipe)
 
     def __repr__(self) -> str:
         return f"RulePrior({self.name})"
+
+
+def _refuse_in_worker_bootstrap() -> None:
+    """A planner started while a spawned worker imports the user's script: the script runs
+    its planning at import time (no `__main__` guard), and every worker would plan again.
+    Python's own error names neither this library nor the fix; this one does."""
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise RuntimeError(
+            "pomcp-jax: a worker process is importing your script and the script plans at "
+            "import time; with workers > 1 put the planning code under `if __name__ == "
+            "\"__main__\":` (worker processes are spawned and re-import the main script), "
+            "or pass workers=1")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,6 +141,7 @@ class PlannerConfig:
 
     def validate(self, domain: Domain) -> PlannerConfig:
         """Returns the config with defaults resolved for `domain`; raises ValueError."""
+        _refuse_in_worker_bootstrap()
         if self.num_simulations < 1:
             raise ValueError(f"simulations must be >= 1, got {self.num_simulations}")
         if self.num_particles is not None and self.num_particles < 1:
@@ -131,8 +166,13 @@ class PlannerConfig:
                              f"got {self.prior_depth}")
         if self.max_depth is not None and self.max_depth < 1:
             raise ValueError(f"max depth must be >= 1, got {self.max_depth}")
-        if self.exploration is not None and self.exploration < 0:
-            raise ValueError(f"exploration constant must be >= 0, got {self.exploration}")
+        if self.exploration is not None and not 0 <= self.exploration < math.inf:
+            raise ValueError(f"exploration constant must be finite and >= 0, got "
+                             f"{self.exploration}")
+        for name in ("prior_count", "prior_value"):
+            if getattr(self, name) is not None and not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name.replace('_', ' ')} must be finite, got "
+                                 f"{getattr(self, name)}")
         c = domain.reward_range if self.exploration is None else self.exploration
         # Default V(ha) = c for every prior: optimistic, as the paper sets it for rules. The
         # classic code's V = 1 for preferred actions sits far below RockSample's returns

@@ -25,7 +25,8 @@ Config format (see experiments/README.md):
               prior_form, prior_count, prior_value, prior_depth, exploration, max_depth,
               rules_engine)
     [run]     episodes, first_episode, seed, batch
-    [rules]   NAME = "file.lp" or NAME = {learn recipe}; knowledge "rules:NAME" uses it
+    [rules]   NAME = "file.lp", NAME = {file = "x.lp", const = {n = 4}} (clingo's -c) or
+              NAME = {learn recipe}; knowledge "rules:NAME" uses it
     [traces]  / [learn]  the learning step (learn sweeps and learned rule sets)
     [grid]    axes: a non-empty list per setting; the last listed varies fastest
     [plot]    x, y, baseline, title, log2
@@ -108,6 +109,7 @@ class RuleSet:
     path: str | None = None
     sha: str | None = None
     recipe: dict | None = None
+    consts: tuple[tuple[str, int], ...] = ()  # `const = {NAME = VALUE}`: clingo's -c
 
     @property
     def identity(self) -> str:
@@ -366,6 +368,20 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
             path = _find_file(spec, source)
             with open(path, "rb") as f:
                 out[name] = RuleSet(name, path=spec, sha=digest(f.read().decode()))
+        elif isinstance(spec, dict) and "file" in spec:  # {file = "x.lp", const = {n = 4}}
+            _only(spec, ("file", "const"), f"key in [rules.{name}]")
+            consts = spec.get("const", {})
+            if not isinstance(consts, dict) or not all(
+                    isinstance(v, int) and not isinstance(v, bool) for v in consts.values()):
+                raise ValueError(f"[rules.{name}] const must be a table of integers, e.g. "
+                                 "const = {num_rocks = 4}")
+            path = _find_file(spec["file"], source)
+            with open(path, "rb") as f:
+                text = f.read().decode()
+            pairs = tuple(sorted(consts.items()))
+            out[name] = RuleSet(name, path=spec["file"], consts=pairs,
+                                sha=digest(text + canonical(dict(pairs))) if pairs
+                                else digest(text))
         elif isinstance(spec, dict):
             _only(spec, ("traces", "learn"), f"key in [rules.{name}]")
             traces = _with_defaults(spec.get("traces", {}), TRACE_DEFAULTS,
@@ -375,7 +391,7 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
             out[name] = RuleSet(name, recipe={"traces": traces, "learn": learn})
         else:
             # A user error (one line from the CLI), hence ValueError.
-            raise ValueError(  # noqa: TRY004
+            raise ValueError(
                 f"[rules] {name} must be a file name or a learning table")
     return out
 
@@ -565,6 +581,7 @@ class Context:
     workers: int
     workdir: str
     progress: bool = False
+    verify: bool = True  # check each rule file against clingo before planning with it
 
 
 CellRunner = Callable[[Cell, Context], dict]
@@ -611,12 +628,13 @@ def select(sweep: Sweep, only: dict[str, set[str]] | None) -> list[Cell]:
 
 def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: int = 1,
         progress: bool = True, log: Callable[[str], None] | None = None,
-        only: dict[str, set[str]] | None = None) -> Report:
+        only: dict[str, set[str]] | None = None, verify: bool = True) -> Report:
     """Runs every cell of `sweep` (or those matching `only`) not yet in `out`, appending each
     row as it finishes.
 
     `runner(cell, context) -> metrics` defaults to `evaluate_cell` / `learn_cell` by kind;
-    tests inject a cheap one.
+    tests inject a cheap one. `verify` False skips the check of each rule file against
+    clingo before planning with it.
     """
     log = log or (lambda text: None)
     runner = runner or (learn_cell if sweep.kind == "learn" else evaluate_cell)
@@ -640,7 +658,8 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
         if len(todo) < len(cells):
             log(f"{len(cells) - len(todo)} of {len(cells)} cells already in {out}; "
                 f"running {len(todo)}")
-        context = Context(sweep=sweep, workers=workers, workdir=workdir_of(out))
+        context = Context(sweep=sweep, workers=workers, workdir=workdir_of(out),
+                          verify=verify)
         with Progress(len(todo), "cells", enabled=progress and bool(todo)) as bar:
             for cell in todo:
                 metrics = runner(cell, context)
@@ -692,9 +711,10 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
     domain = domain_of(context.sweep, s)
     rules = None
     if s["rules"]:
-        path = rules_path(context.sweep.rules[s["rules"]], context)
-        rules = RulePrior.from_file(path, domain.signature, domain.num_actions,
-                                    s["rules_engine"])
+        ruleset = context.sweep.rules[s["rules"]]
+        rules = RulePrior.from_file(rules_path(ruleset, context), domain.signature,
+                                    domain.num_actions, s["rules_engine"],
+                                    consts=dict(ruleset.consts), verify=context.verify)
     config = PlannerConfig(
         num_simulations=s["sims"], num_particles=s["particles"],
         tree_knowledge="rules" if s["rules"] else s["knowledge"],

@@ -4,17 +4,18 @@ The parser is clingo's own (`clingo.ast`), so whatever clingo reads the same way
 the same way; this module only keeps the part of the language the compiler can turn into array
 code exactly, and refuses the rest with one `AspError` that names the file, the line and the
 construct. It knows nothing about a domain: the signature checks (unknown predicates, arities,
-entity ranges, safety, stratification, separability) live in `pomcp_jax.asp.compile`.
+entity ranges, safety, stratification, separability) live in `analysis` and `codegen`.
 
-Accepted statements: `#program base.`, `#const n = 3.`, `#external atom : condition.`,
-`#show ...`, comments, facts (with integer intervals/pools, e.g. `rock(0..3).`), normal rules,
-integrity constraints, choice rules `L { p(X) : cond ; ... } U :- body.` and weak constraints
-`:~ body. [w@l, t1, ..., tn]` (and `#minimize`, which clingo parses into the same thing).
+Accepted statements: `#program base.`, `#const n = 3.` (overridden by `consts`, as clingo's
+`-c n=4`), `#external atom : condition.`, `#show p/1.` and `#show.`, `#include "x.lp"`
+(against the including file, as clingo), comments, facts (with integer intervals and pools,
+e.g. `rock(0..3).`, `pct(0;10;20).`), normal rules, integrity constraints, choice rules
+`L { p(X) : cond ; ... } U :- body.` and weak constraints `:~ body. [w@l, t1, ..., tn]` (and
+`#minimize`, which clingo parses into the same thing).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import os
 import re
@@ -22,210 +23,37 @@ import re
 import clingo
 import clingo.ast as A
 
-from pomcp_jax import shipped
-
-
-class AspError(ValueError):
-    """A rule file outside the supported fragment: `file:line: what is wrong`."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Loc:
-    """Where a statement starts: the file (or "<string>") and its line."""
-
-    file: str
-    line: int
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}"
-
-
-def fail(loc: Loc, message: str) -> AspError:
-    return AspError(f"{loc}: {message}")
-
-
-# ---- terms -------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class Var:
-    """A variable; every `_` becomes its own variable `_1`, `_2`, ... (anonymous=True)."""
-
-    name: str
-    anonymous: bool = False
-
-    def __str__(self) -> str:
-        return "_" if self.anonymous else self.name
-
-
-@dataclasses.dataclass(frozen=True)
-class Num:
-    value: int
-
-    def __str__(self) -> str:
-        return str(self.value)
-
-
-@dataclasses.dataclass(frozen=True)
-class Arith:
-    """`left op right` with op in + - * (integer arithmetic, as clingo)."""
-
-    op: str
-    left: Term
-    right: Term
-
-    def __str__(self) -> str:
-        return f"({self.left}{self.op}{self.right})"
-
-
-@dataclasses.dataclass(frozen=True)
-class Neg:
-    """Unary minus `-t`."""
-
-    arg: Term
-
-    def __str__(self) -> str:
-        return f"-{self.arg}"
-
-
-@dataclasses.dataclass(frozen=True)
-class Interval:
-    """`lo..hi` (facts only)."""
-
-    lo: int
-    hi: int
-
-    def __str__(self) -> str:
-        return f"{self.lo}..{self.hi}"
-
-
-Term = Var | Num | Arith | Neg | Interval
-
-
-def term_vars(term: Term) -> tuple[Var, ...]:
-    """The variables of a term, in order of occurrence."""
-    if isinstance(term, Var):
-        return (term,)
-    if isinstance(term, Arith):
-        return term_vars(term.left) + term_vars(term.right)
-    if isinstance(term, Neg):
-        return term_vars(term.arg)
-    return ()
-
-
-# ---- atoms, literals, statements ---------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class Atom:
-    name: str
-    args: tuple[Term, ...] = ()
-
-    @property
-    def key(self) -> tuple[str, int]:
-        return (self.name, len(self.args))
-
-    def __str__(self) -> str:
-        if not self.args:
-            return self.name
-        return f"{self.name}({','.join(map(str, self.args))})"
-
-
-@dataclasses.dataclass(frozen=True)
-class AtomLit:
-    """`atom` or `not atom`."""
-
-    atom: Atom
-    negated: bool = False
-
-    def __str__(self) -> str:
-        return f"not {self.atom}" if self.negated else str(self.atom)
-
-
-@dataclasses.dataclass(frozen=True)
-class Compare:
-    """`left op right`, op in < <= > >= = != (a chained comparison becomes several)."""
-
-    op: str
-    left: Term
-    right: Term
-
-    def __str__(self) -> str:
-        return f"{self.left} {self.op} {self.right}"
-
-
-Literal = AtomLit | Compare
-
-
-@dataclasses.dataclass(frozen=True)
-class Rule:
-    """`head :- body.`; a fact has an empty body."""
-
-    head: Atom
-    body: tuple[Literal, ...]
-    loc: Loc
-
-
-@dataclasses.dataclass(frozen=True)
-class Constraint:
-    """`:- body.`"""
-
-    body: tuple[Literal, ...]
-    loc: Loc
-
-
-@dataclasses.dataclass(frozen=True)
-class ChoiceElement:
-    """`atom : condition` inside a choice head."""
-
-    atom: Atom
-    condition: tuple[Literal, ...]
-
-
-@dataclasses.dataclass(frozen=True)
-class Choice:
-    """`lower { elements } upper :- body.`; None = no bound."""
-
-    elements: tuple[ChoiceElement, ...]
-    lower: int | None
-    upper: int | None
-    body: tuple[Literal, ...]
-    loc: Loc
-
-
-@dataclasses.dataclass(frozen=True)
-class Weak:
-    """`:~ body. [weight@level, terms]` (also one element of a `#minimize`)."""
-
-    body: tuple[Literal, ...]
-    weight: Term
-    level: int
-    terms: tuple[Term, ...]
-    loc: Loc
-
-
-@dataclasses.dataclass(frozen=True)
-class External:
-    """`#external atom : condition.` -- a declaration of context atoms; not a rule."""
-
-    atom: Atom
-    condition: tuple[Literal, ...]
-    loc: Loc
-
-
-@dataclasses.dataclass(frozen=True)
-class Program:
-    """A parsed rule file. `text` is the source, handed unchanged to clingo by the verifier."""
-
-    rules: tuple[Rule, ...]
-    constraints: tuple[Constraint, ...]
-    choices: tuple[Choice, ...]
-    weaks: tuple[Weak, ...]
-    externals: tuple[External, ...]
-    consts: tuple[tuple[str, int], ...]
-    text: str
-    file: str
-
+from pomcp_jax.asp.ir import (  # re-exported: the IR is read from here too
+    Arith,
+    Atom,
+    AtomLit,
+    Choice,
+    ChoiceElement,
+    Compare,
+    Constraint,
+    Consts,
+    External,
+    Interval,
+    Literal,
+    Loc,
+    Neg,
+    Num,
+    Program,
+    Rule,
+    Term,
+    Var,
+    Weak,
+    fail,
+    term_vars,
+)
+from pomcp_jax.asp.source import AspError, check_int, prepare, read_file
+
+__all__ = [
+    "Arith", "AspError", "Atom", "AtomLit", "Choice", "ChoiceElement", "Compare",
+    "Constraint", "Consts", "External", "Interval", "Literal", "Loc", "Neg", "Num",
+    "Program", "Rule", "Term", "Var", "Weak", "fail", "parse_file", "parse_program",
+    "parse_text", "term_vars",
+]
 
 # ---- the parser --------------------------------------------------------------------------
 
@@ -241,34 +69,48 @@ _UNSUPPORTED_STATEMENTS = {
 }
 
 
-def parse_file(path: str | os.PathLike) -> Program:
+def parse_file(path: str | os.PathLike, consts: Consts = None) -> Program:
     """Parse a rule file (see `parse_text`); `rules/...` also resolves to a shipped file."""
-    path = shipped.find(os.fspath(path))
-    try:
-        with open(path, encoding="utf-8") as handle:
-            text = handle.read()
-    except OSError as error:
-        raise AspError(f"{path}: cannot read rule file: {error.strerror or error}") from None
-    return parse_text(text, path)
+    resolved, text = read_file(os.fspath(path))
+    return parse_text(text, resolved, consts, base_dir=os.path.dirname(resolved) or ".")
 
 
-def parse_program(program: str | os.PathLike | Program) -> Program:
+def parse_program(program: str | os.PathLike | Program, consts: Consts = None) -> Program:
     """A `Program` from a Program, a path to an `.lp` file, or ASP text.
 
     A string is taken as a path when it names an existing file or ends in `.lp`, else as text.
+    `consts` override the file's `#const` definitions (a given Program must agree).
     """
     if isinstance(program, Program):
+        if consts and dict(program.overrides) != dict(consts):
+            raise ValueError(f"{program.file}: parsed with constants {dict(program.overrides)}"
+                             f", asked for {dict(consts)}; parse it again with these")
         return program
     if isinstance(program, os.PathLike):
-        return parse_file(program)
+        return parse_file(program, consts)
     if program.endswith(".lp") or (len(program) < 4096 and "\n" not in program
-                                   and os.path.isfile(program)):
-        return parse_file(program)
-    return parse_text(program)
+                                   and os.path.exists(program)):
+        return parse_file(program, consts)
+    return parse_text(program, consts=consts)
 
 
-def parse_text(text: str, file: str = "<string>") -> Program:
-    """Parse ASP text into a `Program`; raises `AspError` naming file, line and construct."""
+def parse_text(text: str, file: str = "<string>", consts: Consts = None,
+               base_dir: str | None = None) -> Program:
+    """Parse ASP text into a `Program`; raises `AspError` naming file, line and construct.
+
+    `consts` are clingo's `-c NAME=VALUE`: they override `#const` definitions and give values
+    to constants the file uses without defining. `base_dir` is where relative `#include`s
+    are found (the including file's folder; the working directory for text, as clingo).
+    """
+    overrides = {}
+    for name, value in (consts or {}).items():
+        if not re.fullmatch(r"_*[a-z][A-Za-z0-9_']*", name):
+            raise AspError(f"--const {name}={value}: {name!r} is not a constant name "
+                           "(lower-case identifier)")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise AspError(f"--const {name}={value!r}: the value must be an integer")
+        overrides[name] = check_int(value, f"--const {name}", name)
+    text = prepare(text, file, base_dir)
     messages: list[str] = []
     statements: list[A.AST] = []
 
@@ -279,7 +121,8 @@ def parse_text(text: str, file: str = "<string>") -> Program:
         A.parse_string(text, statements.append, logger=logger, message_limit=1)
     except RuntimeError:
         raise _syntax_error(messages, file) from None
-    parser = _Parser(file)
+    parser = _Parser(file, overrides)
+    parser.definitions(statements)
     for statement in statements:
         parser.statement(statement)
     return parser.program(text)
@@ -289,7 +132,11 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
     for message in messages:
         match = re.match(r"^<string>:(\d+):[\d:-]*\s*(?:error:\s*)?(.*)", message.strip())
         if match:
-            detail = re.sub(r"^syntax error,?\s*", "", match.group(2).strip().splitlines()[0])
+            lines = [x.strip() for x in match.group(2).strip().splitlines()]
+            if lines[0].startswith("file could not be opened"):
+                return AspError(f"{file}:{match.group(1)}: #include: file could not be "
+                                f"opened: {' '.join(lines[1:])}")
+            detail = re.sub(r"^syntax error,?\s*", "", lines[0])
             return AspError(f"{file}:{match.group(1)}: syntax error: {detail}")
     detail = messages[0].strip().splitlines()[0] if messages else "syntax error"
     return AspError(f"{file}: syntax error: {detail}")
@@ -298,8 +145,12 @@ def _syntax_error(messages: list[str], file: str) -> AspError:
 class _Parser:
     """Walks clingo's AST statement by statement, collecting the IR."""
 
-    def __init__(self, file: str):
+    def __init__(self, file: str, overrides: dict[str, int], fast: bool = True):
         self.file = file
+        self.fast = fast
+        self.overrides = overrides
+        self.shows: list[tuple[str, int]] | None = None
+        self.show_terms: list[tuple[str, int, Loc]] = []
         self.rules: list[Rule] = []
         self.constraints: list[Constraint] = []
         self.choices: list[Choice] = []
@@ -312,7 +163,35 @@ class _Parser:
     def program(self, text: str) -> Program:
         return Program(tuple(self.rules), tuple(self.constraints), tuple(self.choices),
                        tuple(self.weaks), tuple(self.externals), tuple(self.consts.items()),
-                       text, self.file)
+                       text, self.file, tuple(self.overrides.items()),
+                       None if self.shows is None else tuple(self.shows),
+                       tuple(self.show_terms))
+
+    def definitions(self, statements) -> None:
+        """Every `#const` first (clingo allows a use before the definition); -c wins."""
+        self.consts = dict(self.overrides)
+        defined: set[str] = set()
+        for node in statements:
+            if node.ast_type != A.ASTType.Definition:
+                continue
+            self.locate(node)
+            if node.name in defined:
+                raise self.error(f"#const {node.name} is defined twice")
+            defined.add(node.name)
+            if node.name in self.overrides:
+                if not node.is_default:
+                    raise self.error(f"#const {node.name} is marked [override] and cannot be "
+                                     "set from outside (clingo: redefinition of constant)")
+                continue
+            value = self.term(node.value)
+            if not isinstance(value, Num):
+                raise self.error(f"#const {node.name} must be an integer")
+            self.consts[node.name] = value.value
+
+    def locate(self, node: A.AST) -> None:
+        begin = node.location.begin
+        origin = begin.filename
+        self.loc = Loc(origin if origin not in ("<string>", "") else self.file, begin.line)
 
     def error(self, message: str) -> AspError:
         return fail(self.loc, message)
@@ -320,31 +199,34 @@ class _Parser:
     # statements
 
     def statement(self, node: A.AST) -> None:
-        origin = node.location.begin.filename
-        self.loc = Loc(origin if origin not in ("<string>", "") else self.file,
-                       node.location.begin.line)
+        self.locate(node)
         kind = node.ast_type
         if kind == A.ASTType.Program:
             if node.name != "base" or len(node.parameters):
                 raise self.error(f"#program {node.name} is not supported (only #program base)")
-        elif kind in (A.ASTType.Comment, A.ASTType.ShowSignature, A.ASTType.ShowTerm):
+        elif kind in (A.ASTType.Comment, A.ASTType.Definition):
             pass
-        elif kind == A.ASTType.Definition:
-            value = self.term(node.value)
-            if not isinstance(value, Num):
-                raise self.error(f"#const {node.name} must be an integer")
-            if node.name in self.consts:
-                raise self.error(f"#const {node.name} is defined twice")
-            self.consts[node.name] = value.value
+        elif kind == A.ASTType.ShowSignature:
+            self.shows = self.shows or []
+            if node.name and node.positive:  # `#show.` hides everything; -p/n shows nothing
+                self.shows.append((node.name, node.arity))
+        elif kind == A.ASTType.ShowTerm:
+            term = node.term
+            name = getattr(term, "name", None) or str(term)
+            arity = len(getattr(term, "arguments", ()) or ())
+            self.show_terms.append((name, arity, self.loc))
         elif kind == A.ASTType.External:
             if node.external_type.ast_type != A.ASTType.SymbolicTerm or \
                     str(node.external_type) != "false":
                 raise self.error("#external with a default value other than false "
                                  "is not supported")
-            self.externals.append(External(self.symbolic_atom(node.atom),
-                                           self.body(node.body), self.loc))
+            self.externals.append(self.external(node))
         elif kind == A.ASTType.Rule:
-            self.rule(node)
+            fast = _simple_rule(str(node), self.loc, self.anonymous) if self.fast else None
+            if fast is not None:
+                self.rules.append(fast)
+            else:
+                self.rule(node)
         elif kind == A.ASTType.Minimize:
             self.weak(node)
         elif kind in _UNSUPPORTED_STATEMENTS:
@@ -376,7 +258,32 @@ class _Parser:
             return
         if head.atom.ast_type == A.ASTType.Comparison:
             raise self.error("a comparison as a rule head is not supported")
+        symbol = head.atom.symbol if head.atom.ast_type == A.ASTType.SymbolicAtom else None
+        if not body and symbol is not None and symbol.ast_type == A.ASTType.Pool:
+            for one in symbol.arguments:  # clingo unpools `p(1;2).` into p(1) ; p(2)
+                self.rules.append(Rule(self.symbolic_atom(head.atom.update(symbol=one),
+                                                          fact=True), (), self.loc))
+            return
         self.rules.append(Rule(self.symbolic_atom(head.atom, fact=not body), body, self.loc))
+
+    def external(self, node: A.AST) -> External:
+        """A declaration: clingo grounds it (see `host`), so its condition may use anything
+        clingo accepts (intervals, pools, arithmetic); only the predicate is kept exactly."""
+        symbol = node.atom.symbol if node.atom.ast_type == A.ASTType.SymbolicAtom else None
+        if symbol is not None and symbol.ast_type == A.ASTType.Pool:
+            symbol = symbol.arguments[0]
+        try:
+            atom = self.symbolic_atom(node.atom, fact=True)
+        except AspError:
+            if symbol is None or symbol.ast_type != A.ASTType.Function:
+                raise
+            atom = Atom(symbol.name, tuple(Var(f"_{next(self.anonymous)}", anonymous=True)
+                                           for _ in symbol.arguments))
+        try:
+            condition = self.body(node.body)
+        except AspError:
+            condition = ()
+        return External(atom, condition, self.loc)
 
     def choice(self, node: A.AST) -> None:
         head = node.head
@@ -458,8 +365,8 @@ class _Parser:
                 raise self.error(f"atom {symbol} is not supported")
             return Atom(sym.name)
         if symbol.ast_type == A.ASTType.Pool:
-            raise self.error(f"pool {symbol} is not supported (write one fact per value, "
-                             "or an interval lo..hi)")
+            raise self.error(f"pool {symbol} is only supported in facts (write one rule "
+                             "per alternative)")
         if symbol.ast_type != A.ASTType.Function or symbol.external:
             raise self.error(f"atom {symbol} is not supported")
         if not symbol.name:
@@ -479,8 +386,9 @@ class _Parser:
             if sym.type == clingo.SymbolType.Function and not sym.arguments and sym.positive:
                 if sym.name in self.consts:
                     return Num(self.consts[sym.name])
-                raise self.error(f"symbolic constant {sym.name!r} is not supported (terms are "
-                                 "integers and variables; define it with #const)")
+                raise self.error(f"symbolic constant {sym.name!r} is not defined (terms are "
+                                 "integers and variables; define it with #const or give it "
+                                 f"with --const {sym.name}=VALUE)")
             raise self.error(f"term {sym} is not supported (terms are integers and variables)")
         if kind == A.ASTType.UnaryOperation:
             if node.operator_type != A.UnaryOperator.Minus:
@@ -494,7 +402,8 @@ class _Parser:
                                  "(only + - *)")
             left, right = self.term(node.left), self.term(node.right)
             if isinstance(left, Num) and isinstance(right, Num):
-                return Num(_fold(op, left.value, right.value))
+                return Num(check_int(_fold(op, left.value, right.value), str(self.loc),
+                                     str(node)))
             return Arith(op, left, right)
         if kind == A.ASTType.Interval:
             lo, hi = self.term(node.left), self.term(node.right)
@@ -512,6 +421,57 @@ class _Parser:
             raise self.error(f"function term {node} is not supported "
                              "(terms are integers and variables)")
         raise self.error(f"term {node} is not supported")
+
+
+# The common statement shape, read from clingo's own rendering of it: a normal rule whose
+# terms are variables and integers and whose body literals are atoms, `not` atoms and single
+# comparisons. Walking clingo's AST costs about a millisecond a rule (each attribute is a
+# foreign call); a file of tens of thousands of learned rules is read this way in seconds.
+# Anything else (constants, arithmetic, pools, intervals, ...) takes the AST walk.
+_TERM = r"-?\d+|_*[A-Z][A-Za-z0-9_']*|_"
+_ATOM = re.compile(rf"(_*[a-z][A-Za-z0-9_']*)(?:\(((?:{_TERM})(?:,(?:{_TERM}))*)\))?$")
+_COMPARE = re.compile(rf"({_TERM}) (<=|>=|!=|<|>|=) ({_TERM})$")
+
+
+def _simple_term(text: str, anonymous) -> Term:
+    if text == "_":
+        return Var(f"_{next(anonymous)}", anonymous=True)
+    return Num(int(text)) if text[0] in "-0123456789" else Var(text)
+
+
+def _simple_rule(text: str, loc: Loc, anonymous) -> Rule | None:
+    """The IR of a rule in the common shape (see above), or None to take the AST walk."""
+    head_text, sep, body_text = text[:-1].partition(" :- ")
+    if not text.endswith(".") or head_text.startswith("#"):
+        return None
+    parts = []  # ("cmp", match) | ("atom", match, negated): all matched before any `_` is named
+    for part in body_text.split("; ") if sep else ():
+        compare = _COMPARE.match(part)
+        if compare is not None:
+            parts.append(("cmp", compare, False))
+            continue
+        negated = part.startswith("not ")
+        atom = _ATOM.match(part[4:] if negated else part)
+        if atom is None:
+            return None
+        parts.append(("atom", atom, negated))
+    head = _ATOM.match(head_text)
+    if head is None:
+        return None
+
+    def atom(match) -> Atom:
+        args = match.group(2)
+        return Atom(match.group(1), tuple(_simple_term(t, anonymous) for t in args.split(","))
+                    if args else ())
+
+    body: list[Literal] = []
+    for kind, match, negated in parts:  # body first, then head: the AST walk's order
+        if kind == "cmp":
+            body.append(Compare(match.group(2), _simple_term(match.group(1), anonymous),
+                                _simple_term(match.group(3), anonymous)))
+        else:
+            body.append(AtomLit(atom(match), negated))
+    return Rule(atom(head), tuple(body), loc)
 
 
 def _fold(op: str, a: int, b: int) -> int:

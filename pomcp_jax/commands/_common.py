@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import sys
 
+from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.config import (
     PRIOR_FORM_DEFAULT,
@@ -19,7 +22,7 @@ from pomcp_jax.config import (
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
     g = parser.add_argument_group("domain")
     g.add_argument("--domain", required=required, choices=("rocksample", "battery", "tiger"),
-                         help="the POMDP")
+                   help="the POMDP")
     g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
                    "classic-11x11")
     g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
@@ -50,8 +53,10 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--sims", type=int, default=4096, help="simulations per step (4096)")
     g.add_argument("--particles", type=int, help="belief particles (default = --sims)")
     g.add_argument("--tree-knowledge", default="legal", choices=TREE_KNOWLEDGE)
-    g.add_argument("--rollout-knowledge", default="legal", choices=ROLLOUT_KNOWLEDGE)
+    g.add_argument("--rollout-knowledge", choices=ROLLOUT_KNOWLEDGE,
+                   help="what rollouts draw from (default: the domain's, legal for most)")
     g.add_argument("--rules", help="ASP rule file for --tree-knowledge rules")
+    add_rules_arguments(g)
     g.add_argument("--rules-engine", default="compiled", choices=("compiled", "clingo"),
                    help="evaluate rules as compiled arrays (default) or by calling clingo "
                         "at every new node (the paper's slow path)")
@@ -94,35 +99,126 @@ def _depth(text: str) -> int | None:
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("run")
-    g.add_argument("--episodes", type=int, default=50, help="episodes (50)")
+    g.add_argument("--episodes", type=int, default=50, help="episodes (%(default)s)")
     g.add_argument("--seed", type=int, default=0, help="seed of instances and planner (0)")
     g.add_argument("--batch", type=int, help="episodes per jitted call (default: automatic)")
     g.add_argument("--workers", type=int,
-                         help="processes (default: one per core on CPU, 1 on accelerators)")
+                   help="processes (default: one per core on CPU, 1 on accelerators)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def rule_prior(path: str, domain, engine: str = "compiled") -> RulePrior:
-    """The rule file at `path` as a planner prior (compiled, or clingo via a callback)."""
+def add_rules_arguments(parser, verify: bool = True) -> None:
+    """`--const NAME=VALUE` (repeatable) and, for commands that plan, `--no-verify`."""
+    parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a rule file constant, as clingo's -c (overrides its "
+                             "#const; repeatable)")
+    if verify:
+        parser.add_argument("--no-verify", action="store_true",
+                      help="plan without first checking the compiled rules against "
+                                 "clingo on random contexts")
+
+
+def consts_from_args(args: argparse.Namespace) -> dict[str, int]:
+    """The `--const NAME=VALUE` options as a dict (a later one wins, as clingo's -c)."""
+    out = {}
+    for item in getattr(args, "const", None) or ():
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = int(value.strip())
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise ValueError(f"--const {item}: expected NAME=VALUE with an integer VALUE "
+                             "(e.g. --const num_rocks=4)")
+    return out
+
+
+def rule_prior(path: str, domain, engine: str = "compiled", consts: dict | None = None,
+               verify: bool = True) -> RulePrior:
+    """The rule file at `path` as a planner prior (compiled, or clingo via a callback),
+    checked against clingo before planning unless `verify` is False."""
     if domain.signature is None:
         raise ValueError(f"domain {domain.name!r} has no feature map, so no rules")
-    if not os.path.exists(path):
+    if not os.path.exists(shipped.find(path)):  # the same resolution as `verify RULES`
         raise ValueError(f"rules file not found: {path}")
-    return RulePrior.from_file(path, domain.signature, domain.num_actions, engine)
+    return RulePrior.from_file(path, domain.signature, domain.num_actions, engine,
+                               consts=consts, verify=verify)
 
 
 def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerConfig:
     """The validated planner config the options describe."""
     if args.rules and args.tree_knowledge != "rules":
         raise ValueError("--rules needs --tree-knowledge rules")
-    rules = rule_prior(args.rules, domain, args.rules_engine) if args.rules else None
+    if args.const and not args.rules:
+        raise ValueError("--const sets constants of a rule file: it needs --rules FILE")
+    rules = rule_prior(args.rules, domain, args.rules_engine, consts_from_args(args),
+                       not args.no_verify) if args.rules else None
     config = PlannerConfig(
         num_simulations=args.sims, num_particles=args.particles,
-        tree_knowledge=args.tree_knowledge, rollout_knowledge=args.rollout_knowledge,
+        tree_knowledge=args.tree_knowledge,
+        rollout_knowledge=args.rollout_knowledge or getattr(domain, "rollout_knowledge",
+                                                            "legal"),
         exploration=args.exploration, prior_form=args.prior_form,
         prior_count=args.prior_count, prior_value=args.prior_value,
         prior_depth=args.prior_depth, rules=rules, max_depth=args.max_depth, **overrides)
-    return config.validate(domain)
+    return checked(config.validate(domain), domain, getattr(args, "batch", None))
+
+
+def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerConfig:
+    """The validated config, refused when it cannot fit in memory, with a warning for a
+    belief of one particle (every observation then either keeps or empties it)."""
+    from pomcp_jax.memory import check_fits
+
+    check_fits(domain, config, batch)
+    if config.num_particles == 1:
+        print("pomcp-jax: warning: --particles 1: the belief is a single state, so POMCP "
+              "plans as if the state were known (and the belief empties on the first "
+              "unlikely observation)", file=sys.stderr)
+    return config
+
+
+# flag -> (smallest allowed value, largest or None); checked for every command that has it
+_INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
+               "sims": (1, None), "particles": (1, None), "batch": (1, None),
+               "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "size": (1, None), "rocks": (1, None)}
+_FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency")
+_OUTPUT_FILES = ("json",)
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """Every numeric option in range and every output path writable, before any work starts."""
+    for name, (lo, hi) in _INT_RANGES.items():
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        flag = "--" + name.replace("_", "-")
+        if value < lo or (hi is not None and value > hi):
+            bound = f"between {lo} and {hi}" if hi is not None else f">= {lo}"
+            raise ValueError(f"{flag} must be {bound}, got {value}")
+    for name in _FINITE:
+        value = getattr(args, name, None)
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"--{name.replace('_', '-')} must be a finite number, got {value}")
+    for name in _OUTPUT_FILES:
+        if getattr(args, name, None):
+            check_output(getattr(args, name), f"--{name}")
+
+
+def check_output(path: str, flag: str, directory: bool = False) -> None:
+    """ValueError unless `path` can be written (a file, or with `directory` a folder)."""
+    if os.path.isdir(path) and not directory:
+        raise ValueError(f"{flag} {path}: is a directory (give a file name)")
+    if os.path.exists(path) and directory and not os.path.isdir(path):
+        raise ValueError(f"{flag} {path}: exists and is not a directory")
+    parent = os.path.dirname(os.path.abspath(path))
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"{flag} {path}: {parent} is not a directory")
+    target = path if os.path.exists(path) else parent
+    if not os.access(target, os.W_OK):
+        raise ValueError(f"{flag} {path}: not writable")
 
 
 def write_json(path: str, obj) -> None:

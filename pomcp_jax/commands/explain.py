@@ -11,6 +11,7 @@ from pomcp_jax.commands._common import (
     add_planner_arguments,
     add_run_arguments,
     config_from_args,
+    consts_from_args,
     domain_from_args,
 )
 
@@ -27,13 +28,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax.asp import compile_rules, context_facts
+    from pomcp_jax.asp.host import undeclared
     from pomcp_jax.evaluate import evaluate
 
     if not args.rules:
         raise ValueError("explain needs --rules FILE")
     domain = domain_from_args(args)
     config = config_from_args(args, domain, record_features=True)
-    rules = compile_rules(args.rules, domain.signature)
+    rules = compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
     run = evaluate(domain, config, seed=args.seed, episodes=args.episodes, workers=1,
                    progress=not args.no_progress)
     r = run.results
@@ -49,6 +51,9 @@ def main(args: argparse.Namespace) -> int:
             print(f"step {t}: took {names[r.actions[e, t]]} -> reward {r.rewards[e, t]:g}, "
                   f"observation {r.observations[e, t]}")
             print(f"  features: {context_facts(features, domain.signature)}")
+            hidden = undeclared(dict(rules.declared), domain.signature, features)
+            if hidden:
+                print(f"  not declared #external (false for the rules): {', '.join(hidden)}")
             print(f"  suggested: {', '.join(suggested) or '(none)'}")
             for loc, head, atoms in rules.fired(features):
                 shown = ", ".join(_atom(head, a) for a in atoms)

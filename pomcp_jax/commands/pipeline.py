@@ -17,6 +17,7 @@ and the learned rule set is the one the sweep itself would learn from the same r
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -48,16 +49,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, help="processes (default: one per core)")
     parser.add_argument("--no-paper", action="store_true",
                         help="leave the paper's hand-written rules out of the evaluation")
+    parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
+                        help="a constant of the paper's rule file, as clingo's -c "
+                             "(repeatable)")
+    parser.add_argument("--no-verify", action="store_true",
+                        help="evaluate without first checking each rule file against clingo "
+                             "(the verify stage still runs)")
 
 
-def config(domain: str, quick: bool, paper: bool = True) -> dict:
-    """The sweep config (as parsed TOML) of the evaluation stage."""
+def config(domain: str, quick: bool, paper: bool = True, consts: dict | None = None) -> dict:
+    """The sweep config (as parsed TOML) of the evaluation stage; `consts` are the paper
+    file's `-c` constants."""
     spec, preset = DOMAINS[domain], PRESETS["quick" if quick else "default"]
     rules = {"learned": {"traces": {**preset["traces"], "seed": 1000},
                          "learn": {"select": "above_mean"}}}
     knowledge = ["legal", "rules:learned"]
     if paper:
-        rules["paper"] = spec["paper"]
+        rules["paper"] = {"file": spec["paper"], "const": consts} if consts else spec["paper"]
         knowledge.append("rules:paper")
     return {"sweep": {"name": f"pipeline_{domain}", "figure": f"pipeline: {domain}, "
                       "POMCP with and without the learned rules"},
@@ -65,6 +73,28 @@ def config(domain: str, quick: bool, paper: bool = True) -> dict:
             "rules": rules, "grid": {"seed": [0], "sims": preset["sims"],
                                      "knowledge": knowledge},
             "plot": {"x": "sims"}}
+
+
+def to_toml(table: dict, prefix: str = "") -> str:
+    """TOML text of a config dict (strings, numbers, booleans, lists, nested tables), which
+    `pomcp-jax sweep` reads back as the same dict."""
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"no TOML form for {v!r}")
+
+    lines = [f"{k} = {value(v)}" for k, v in table.items() if not isinstance(v, dict)]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            name = f"{prefix}.{k}" if prefix else k
+            lines += ["", f"[{name}]", to_toml(v, name).strip("\n")]
+    return "\n".join(lines).strip("\n") + "\n"
 
 
 class Stages:
@@ -88,13 +118,18 @@ class Stages:
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import plot
     from pomcp_jax import sweep as sweeps
+    from pomcp_jax.commands._common import check_output, consts_from_args
     from pomcp_jax.evaluate import default_workers
 
     workers = args.workers or default_workers()
     out = args.out or os.path.join("pipeline", args.domain + ("_quick" if args.quick else ""))
+    check_output(out, "--out", directory=True)
     os.makedirs(out, exist_ok=True)
-    sweep = sweeps.from_dict(config(args.domain, args.quick, not args.no_paper),
-                             source=os.path.join(out, "pipeline.toml"))
+    raw = config(args.domain, args.quick, not args.no_paper, consts_from_args(args))
+    source = os.path.join(out, "pipeline.toml")  # written, so that the meta names a real file
+    with open(source, "w") as f:
+        f.write(to_toml(raw))
+    sweep = sweeps.from_dict(raw, source=source)
     results = os.path.join(out, "results.csv")
     context = sweeps.Context(sweep=sweep, workers=workers, workdir=sweeps.workdir_of(results))
     learned = sweep.rules["learned"]
@@ -113,7 +148,8 @@ def main(args: argparse.Namespace) -> int:
     report = stages.run("verify", sweeps.cli, verify_argv)
     with open(os.path.join(out, "verify.txt"), "w") as f:
         f.write(report)
-    stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers))
+    stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers,
+                                             not args.no_verify))
     rows, _ = plot.load(results)
     table = plot.table(rows, "sims", "legal")
     figure = stages.run("plot", plot.draw, results, os.path.join(out, "plot.png"))
@@ -126,9 +162,9 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(sweeps, sweep, results: str, workers: int) -> str:
+def _evaluate(sweeps, sweep, results: str, workers: int, verify: bool = True) -> str:
     report = sweeps.run(sweep, results, workers=workers,
-                        log=lambda text: print(text, file=sys.stderr))
+                        log=lambda text: print(text, file=sys.stderr), verify=verify)
     return f"({report.ran} cells run, {report.skipped} reused)"
 
 
