@@ -16,7 +16,11 @@ from pomcp_jax.domain import Domain, Features
 TREE_KNOWLEDGE = ("pure", "legal", "preferred", "rules")
 ROLLOUT_KNOWLEDGE = ("pure", "legal", "preferred")
 
-PRIOR_FORM_DEFAULT = "visits"
+# The tree prior's form when none is given, per tree knowledge: for rules the one chosen by
+# measurement (docs/results.md, "Soft guidance": the paper's pseudo-visits loop on Battery
+# and repeat checks on RockSample, PUCT never fell below legal knowledge); for preferred
+# knowledge the classic code's pseudo-visits, whose published figures it reproduces.
+PRIOR_FORM_DEFAULTS = {"rules": "puct", "preferred": "visits"}
 
 RuleFn = Callable[[Features], jax.Array]  # features -> bool[A]
 
@@ -113,7 +117,7 @@ class PlannerConfig:
       prior_form: how the tree prior acts (see `pomcp_jax.action_selection`): "visits"
         (the paper's pseudo-visits), "mean" (pseudo-visits at the node's mean return, in
         the descent only), "puct" (an exploration bonus) or "unprune" (progressive
-        unpruning).
+        unpruning); None means PRIOR_FORM_DEFAULTS (puct for rules, visits for preferred).
       prior_count: "visits", "mean": the pseudo-visits of each suggested action; "puct":
         the extra weight of a suggested action in pi; "unprune": the visits of a node
         before its unsuggested actions join.
@@ -131,7 +135,7 @@ class PlannerConfig:
     tree_knowledge: str = "legal"
     rollout_knowledge: str = "legal"
     exploration: float | None = None
-    prior_form: str = PRIOR_FORM_DEFAULT
+    prior_form: str | None = None
     prior_count: float = 10.0
     prior_value: float | None = None
     prior_depth: int | None = None
@@ -156,8 +160,9 @@ class PlannerConfig:
             raise ValueError("tree knowledge 'rules' needs a rules function (--rules FILE)")
         if self.tree_knowledge == "rules" and domain.signature is None:
             raise ValueError(f"domain {domain.name!r} has no feature map, so no rules")
-        if self.prior_form not in PRIOR_FORMS:
-            raise ValueError(f"unknown prior form {self.prior_form!r}; "
+        prior_form = self.prior_form or PRIOR_FORM_DEFAULTS.get(self.tree_knowledge, "visits")
+        if prior_form not in PRIOR_FORMS:
+            raise ValueError(f"unknown prior form {prior_form!r}; "
                              f"choose from {', '.join(PRIOR_FORMS)}")
         if self.prior_count < 0:
             raise ValueError(f"prior count must be >= 0, got {self.prior_count}")
@@ -183,6 +188,7 @@ class PlannerConfig:
             self,
             num_particles=self.num_particles or self.num_simulations,
             exploration=float(c),
+            prior_form=prior_form,
             prior_value=float(prior_value),
             max_depth=self.max_depth or domain.max_steps,
         )

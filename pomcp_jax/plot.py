@@ -20,6 +20,7 @@ import textwrap
 
 import numpy as np
 
+from pomcp_jax.config import PRIOR_FORM_DEFAULTS
 from pomcp_jax.sweep import PRIOR_KEYS, parse_number, read_results
 
 Z95 = 1.959963984540054
@@ -141,7 +142,9 @@ def _applies(row: dict, setting: str) -> bool:
         return True
     if row.get("knowledge") in ("pure", "legal"):
         return False
-    return setting != "prior_value" or row.get("prior_form") in ("visits", "")
+    knowledge = row.get("knowledge", "").partition(":")[0]
+    form = row.get("prior_form") or PRIOR_FORM_DEFAULTS.get(knowledge, "visits")
+    return setting != "prior_value" or form == "visits"
 
 
 def choose_x(rows: list[dict], meta: dict) -> str:

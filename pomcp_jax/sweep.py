@@ -52,7 +52,7 @@ from typing import Any
 
 from domains import DOMAINS
 from pomcp_jax import shipped
-from pomcp_jax.config import PRIOR_FORM_DEFAULT
+from pomcp_jax.config import PRIOR_FORM_DEFAULTS
 from pomcp_jax.progress import Progress
 
 KINDS = ("evaluate", "learn")
@@ -65,7 +65,7 @@ PLANNER_KEYS = ("sims", "particles", "knowledge", "rollout_knowledge", "prior_fo
 PRIOR_KEYS = ("prior_form", "prior_count", "prior_value", "prior_depth")
 RUN_KEYS = ("episodes", "first_episode", "seed", "batch")
 PLANNER_DEFAULTS = {"sims": 4096, "particles": None, "knowledge": "legal",
-                    "rollout_knowledge": "legal", "prior_form": PRIOR_FORM_DEFAULT,
+                    "rollout_knowledge": "legal", "prior_form": None,
                     "prior_count": 10.0, "prior_value": None, "prior_depth": None,
                     "exploration": None, "max_depth": None, "rules_engine": "compiled"}
 RUN_DEFAULTS = {"episodes": 50, "first_episode": 0, "seed": 0, "batch": None}
@@ -197,7 +197,7 @@ class Sweep:
         s["rules_id"] = self.rules[rules].identity if rules else None
         if knowledge in ("pure", "legal"):
             s.update(dict.fromkeys(PRIOR_KEYS))
-        elif s["prior_form"] != "visits":
+        elif (s["prior_form"] or PRIOR_FORM_DEFAULTS[knowledge.partition(":")[0]]) != "visits":
             s["prior_value"] = None
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})

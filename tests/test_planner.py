@@ -260,8 +260,8 @@ def test_expand_writes_the_prior_row_of_any_mask(num_actions):
 
 def _rules_config(mask_fn, **kw):
     return PlannerConfig(num_simulations=300, tree_knowledge="rules",
-                         rules=RulePrior(mask_fn, "test"), prior_count=7.0,
-                         prior_value=3.0, **kw)
+                         rules=RulePrior(mask_fn, "test"), prior_form="visits",
+                         prior_count=7.0, prior_value=3.0, **kw)
 
 
 def test_rule_prior_sits_exactly_where_the_mask_says():

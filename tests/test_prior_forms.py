@@ -169,6 +169,12 @@ def test_unpruned_mask_opens_after_the_count():
     assert np.asarray(unpruned(nothing, 0, allowed, 10.0)).tolist() == [True, True, False]
 
 
+def test_default_form_is_puct_for_rules_and_visits_for_preferred_knowledge():
+    assert _config().validate(ROCKS).prior_form == "puct"
+    preferred = PlannerConfig(tree_knowledge="preferred").validate(ROCKS)
+    assert preferred.prior_form == "visits"
+
+
 def test_root_only_prior_keeps_no_node_summaries():
     config = _config(prior_depth=0).validate(ROCKS)
     assert not config.needs_node_summaries and not config.prior_below_root

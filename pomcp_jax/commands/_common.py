@@ -11,7 +11,6 @@ import sys
 from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.config import (
-    PRIOR_FORM_DEFAULT,
     ROLLOUT_KNOWLEDGE,
     TREE_KNOWLEDGE,
     PlannerConfig,
@@ -68,10 +67,11 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
 def add_prior_arguments(group) -> None:
     """The tree prior's options: form, count, value and depth."""
     group.add_argument(
-        "--prior-form", default=PRIOR_FORM_DEFAULT, choices=PRIOR_FORMS,
+        "--prior-form", choices=PRIOR_FORMS,
         help="how suggested actions steer the search: visits (the paper's pseudo-visits), "
              "mean (pseudo-visits at the node's mean return), puct (an exploration bonus) "
-             f"or unprune (progressive unpruning); default {PRIOR_FORM_DEFAULT}")
+             "or unprune (progressive unpruning); default: puct for rules, visits for "
+             "preferred knowledge")
     group.add_argument(
         "--prior-count", type=float, default=10.0,
         help="visits, mean: N(ha) of suggested actions; puct: their extra weight in pi; "
