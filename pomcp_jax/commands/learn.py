@@ -22,7 +22,7 @@ import argparse
 import os
 import time
 
-HELP = "learn ASP rules (an .lp file) from POMCP traces with an exact clingo-based learner"
+HELP = "learn ASP rules (an .lp file) from POMCP traces: the optimum over the mode bias"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bias", help="mode bias file (default rules/<domain>.bias)")
     parser.add_argument("--max-body", type=int, help="conditions per rule (bias default)")
     parser.add_argument("--time-limit", type=float, default=10.0,
-                        help="clingo seconds per head (10)")
+                        help="selection seconds per head at most (10)")
     parser.add_argument("--select", default="above-mean",
                         choices=("above-mean", "below-mean", "all"))
     parser.add_argument("--quantile", type=float, help="keep episodes >= this return quantile")
@@ -42,12 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--penalty", type=int, default=1,
                         help="ILASP objective: penalty*uncovered + length (1); 0 = "
                              "lexicographic (coverage first, then length)")
-    parser.add_argument("--max-candidates", type=int, default=300,
-                        help="candidates per head given to clingo (300)")
-    parser.add_argument("--strategy", default="bb", choices=("bb", "usc"),
-                        help="clingo --opt-strategy")
-    parser.add_argument("--time-budget", type=float,
-                        help="seconds for all heads together (shared out as heads start)")
+    parser.add_argument("--strategy", default="usc", choices=("bb", "usc"),
+                        help="clingo --opt-strategy for the candidate pools (usc: "
+                             "core-guided, it also proves a lower bound when stopped)")
+    parser.add_argument("--time-budget", type=float, default=6.0,
+                        help="selection seconds for all heads together, shared out as heads "
+                             "start (6; the whole command then takes about 10 s)")
     parser.add_argument("--conflict-limit", type=int,
                         help="clingo conflicts per candidate pool: a load-independent limit "
                              "(reproducible results; combine with a generous --time-limit)")
@@ -56,6 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reference", help="rule file to report the rule distance to")
     parser.add_argument("--out", required=True, help="the .lp file to write")
     parser.add_argument("--json", help="also write the report as JSON")
+    parser.add_argument("--export-ilasp", metavar="DIR",
+                        help="also write each head's examples as an ILASP task DIR/HEAD.las")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -90,12 +92,19 @@ def main(args: argparse.Namespace) -> int:
           f"{examples.raw_examples} examples, {examples.merged_examples} after merging")
 
     def progress(h) -> None:
-        state = "optimal" if h.optimal else "best found"
-        print(f"  {h.head:<9} |S_M| {h.space:>7}  distinct {h.distinct:>6}  rules "
-              f"{len(h.rules)}  not covered {h.uncovered}/{h.total}  {state}  "
-              f"{sum(v for k, v in h.seconds.items() if not k.endswith('_cpu')):.2f} s", flush=True)
+        state = "optimal" if h.optimal else f"bound {h.bound} gap {h.gap}"
+        print(f"  {h.head:<9} |S_M| {h.space:>7}  distinct {h.distinct:>6}  left "
+              f"{h.sizes.get('left', 0):>6}  rules {len(h.rules)}  not covered "
+              f"{h.uncovered}/{h.total}  cost {h.cost} {state}  "
+              f"{h.seconds['space'] + h.seconds['coverage'] + h.seconds['selection']:.2f} s",
+              flush=True)
 
-    result = learn(examples, bias, sig, args.time_limit, args.max_candidates, args.strategy,
+    if args.export_ilasp:
+        from pomcp_jax.learn.ilasp import export_tasks
+
+        paths = export_tasks(examples, bias, sig, args.export_ilasp)
+        print(f"wrote {len(paths)} ILASP tasks to {args.export_ilasp}")
+    result = learn(examples, bias, sig, args.time_limit, args.strategy,
                    args.penalty or None, progress, example_seconds=t1 - t0,
                    workers=args.workers, budget=args.time_budget,
                    conflicts=args.conflict_limit)

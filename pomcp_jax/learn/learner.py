@@ -1,12 +1,12 @@
-"""The learning pipeline: examples -> space -> coverage -> selection -> a rule file.
+"""The learning pipeline: examples -> space -> coverage -> exact selection -> a rule file.
 
 One task per head predicate (the paper's independence assumption: each action's rules are
-learned apart), run in `workers` threads. Candidates with identical coverage collapse to the
-shortest and candidates that cannot pay for their length are dropped (both exact); clingo
-then sees anytime pools of the best remaining candidates by single-rule gain (100, 200, up
-to `max_candidates`), each warm-started from the last best, so the report says "optimal over
-the K best candidates" or "best found" -- never more than was proven. Limits: `time_limit`
-per head (wall clock), `budget` for all heads, or `conflicts` (load-independent).
+learned apart), run in `workers` threads. Every candidate of the mode bias takes part:
+candidates with identical coverage collapse to the shortest, then `exact.solve` reduces the
+problem exactly and proves the optimum over the whole space, or reports the best
+hypothesis found with a proven lower bound (its gap) when the time limit stops it. Limits:
+`time_limit` per head (wall clock), `budget` for all heads, or `conflicts` (clingo's
+conflicts per pool: load-independent).
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ import time
 import numpy as np
 
 from pomcp_jax.learn import coverage as C
+from pomcp_jax.learn import exact as X
+from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
 from pomcp_jax.learn.examples import ExampleSet
 from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
@@ -36,10 +38,11 @@ class HeadResult:
     """One head's learning task. Weights are merged-example weights (= raw examples).
 
     uncovered/total: example weight not covered / all; space: |S_M|; distinct: candidates
-    left after collapsing identical coverage and dropping those that cannot pay for their
-    length; considered: the candidates of the last pool clingo was given; optimal: clingo
-    proved the optimum over those; pruned: considered < distinct (optimal only over them);
-    seconds: wall (and *_cpu process CPU) seconds per stage.
+    with distinct coverage that cover something; sizes: candidates left after each exact
+    reduction (`exact.Proof.sizes`); cost: the objective of the rules (penalty * uncovered +
+    length); bound: a proven lower bound on the optimum over the whole space; optimal:
+    bound == cost (proven); pool: candidates clingo was given last; seconds: wall (and
+    *_cpu process CPU) seconds per stage.
     """
 
     head: str
@@ -50,18 +53,31 @@ class HeadResult:
     counterexamples_uncovered: int
     space: int
     distinct: int
-    considered: int
+    sizes: dict
+    cost: int
+    bound: int
     optimal: bool
-    pruned: bool
+    pool: int
     seconds: dict
     weak: tuple = ()
     weak_respected: int = 0
     weak_total: int = 0
 
+    @property
+    def gap(self) -> int:
+        return self.cost - self.bound
+
+
+def lexicographic_penalty(length: np.ndarray, positives: int) -> int:
+    """A penalty P that makes ILASP's sum lexicographic (coverage first, then length): in a
+    lexicographically optimal H every rule covers some positive example no other rule does
+    (else dropping it keeps the coverage and shortens H), so len(H) < P = 1 + max len *
+    (number of positive examples) and one uncovered unit outweighs any length."""
+    return 1 + int(length.max(initial=1)) * max(int(positives), 1)
+
 
 def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
-               time_limit: float = 10.0, max_candidates: int = 300,
-               strategy: str = "bb", penalty: int | None = 1,
+               time_limit: float = 10.0, strategy: str = "usc", penalty: int | None = 1,
                conflicts: int | None = None) -> HeadResult:
     """Learns the rules of one head (see the module docstring). `conflicts` caps clingo's
     search per pool (`--solve-limit`): unlike the wall-clock `time_limit`, the result then
@@ -76,57 +92,29 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
     t2, c2 = time.perf_counter(), time.process_time()
     positive = task.inc >= 0
     w = task.weight
-    planes = C.weight_planes(w)
-    undisputed = C.popcount_weight(cov.pos[keep] & ~cov.bad[keep], planes)
-    if penalty is not None:  # exact: a rule that cannot pay for its length is never needed
-        pays = penalty * undisputed >= space.length[keep]
-        keep, undisputed = keep[pays], undisputed[pays]
-    gain = undisputed - C.popcount_weight(cov.bad[keep] & C.pack(~positive), planes)
-    distinct = len(keep)
-    pruned = len(keep) > max_candidates
-    # Anytime candidate pools: the best candidates by single-rule gain, 100 first (proven in
-    # a blink), then doubled up to max_candidates, each round starting from the last best.
-    # Rank alone is a poor guide (a rule can rank low yet pair well), so a larger pool often
-    # finds a better hypothesis; `considered` is the last pool tried, `optimal` says whether
-    # its optimum was proven (within the head's time limit).
-    ranked = keep[np.lexsort((space.length[keep], -gain))]
-    deadline = time.perf_counter() + time_limit
-    sizes = sorted({min(k, len(ranked)) for k in (100, 200, max_candidates)
-                    if k <= max_candidates} | {min(max_candidates, len(ranked))})
-    sel, best_keep, considered, proven = None, keep[:0], 0, False
-    for k in sizes:
-        left = deadline - time.perf_counter()
-        if sel is not None and left <= 0.05:
-            break
-        pool = np.sort(ranked[:k])
-        sub = C.Coverage(cov.pos[pool], cov.bad[pool], cov.num_examples)
-        pos, bad = sub.unpack("pos"), sub.unpack("bad")
-        start = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best_keep)))
-        trial = S.select(pos, bad, positive, w, space.length[pool], time_limit=max(left, 0.05),
-                         strategy=strategy, penalty=penalty, start=start,
-                         clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
-        sel, best_keep = trial, pool[list(trial.chosen)]
-        considered, proven = k, trial.optimal
-    keep = pool
-    pruned = pruned or considered < distinct
-    sel = dataclasses.replace(sel, optimal=proven)
+    p_eff = penalty if penalty is not None else lexicographic_penalty(space.length,
+                                                                      positive.sum())
+    problem = R.problem(cov.pos[keep], cov.bad[keep], positive, w, space.length[keep],
+                        p_eff, ids=keep)
+    proof = X.solve(problem, time_limit, strategy, conflicts)
     t3, c3 = time.perf_counter(), time.process_time()
-    chosen = [int(keep[i]) for i in sel.chosen]
+    chosen = list(proof.chosen)
+    pos = cov.unpack("pos")[chosen] if chosen else np.zeros((0, len(w)), bool)
+    bad = cov.unpack("bad")[chosen] if chosen else np.zeros((0, len(w)), bool)
     rules = []
-    for i, r in zip(sel.chosen, chosen):
+    for i, r in enumerate(chosen):
         conds = [space.conditions[j] for j in space.body[r] if j >= 0]
         rules.append(LearnedRule(conditions_text(conds, head, with_var, bias, signature),
                                  int(w[pos[i] & ~bad[i]].sum()), int(w[bad[i]].sum())))
-    covered_pos = pos[list(sel.chosen)].any(0) if sel.chosen else np.zeros(len(w), bool)
-    viol = bad[list(sel.chosen)].any(0) if sel.chosen else np.zeros(len(w), bool)
-    covered = np.where(positive, covered_pos, True) & ~viol
+    covered = np.where(positive, pos.any(0), True) & ~bad.any(0)
     result = HeadResult(
         head, tuple(rules), int(w[~covered].sum()), int(w.sum()),
         int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
-        space_size(bias, head), distinct,
-        considered, sel.optimal, pruned,
+        space_size(bias, head), len(keep), proof.sizes, proof.cost, proof.bound,
+        proof.optimal, proof.pool,
         # *_cpu: process CPU seconds (all threads: per stage only with workers=1)
         {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2,
+         **{f"selection_{k}": v for k, v in proof.seconds.items()},
          "space_cpu": c1 - c0, "coverage_cpu": c2 - c1, "selection_cpu": c3 - c2})
     weak = dict(bias.weak).get(head)
     order = examples.orderings.get(head)
@@ -166,12 +154,16 @@ class LearnResult:
                  (f"% Examples: {self.examples_raw} raw, {self.examples_merged} merged; "
                  f"non-covered: {100 * self.uncovered_fraction:.1f} % of the weight."), ""]
         for h in self.heads:
-            status = "optimal" if h.optimal else "best found"
-            if h.pruned:
-                status += f" over the {h.considered} best candidates"
             lines.append(f"% ---- {h.head}: {h.uncovered}/{h.total} examples not covered "
                          f"({h.positives_uncovered} positive, {h.counterexamples_uncovered} "
-                         f"counter); |S_M| = {h.space}; {status}")
+                         f"counter); |S_M| = {h.space}")
+            lines.append("% candidates: " + " -> ".join(f"{k} {v}" for k, v in h.sizes.items())
+                         + f"; clingo pool {h.pool}")
+            status = (f"optimal: true (cost {h.cost}, proven over the whole space)"
+                      if h.optimal else f"optimal: false (cost {h.cost}, lower bound "
+                      f"{h.bound}, gap {h.gap})")
+            lines.append(f"% {status}; seconds: " + ", ".join(
+                f"{k} {v:.2f}" for k, v in h.seconds.items() if not k.endswith("_cpu")))
             as_choice = bool(h.weak)
             for r in h.rules:
                 lines.append(f"% covers {r.covers}, violates {r.violates}")
@@ -195,14 +187,14 @@ class LearnResult:
                 "uncovered_fraction": self.uncovered_fraction, "seconds": self.seconds,
                 "info": self.info,
                 "heads": {h.head: {**{k: v for k, v in dataclasses.asdict(h).items()
-                                      if k not in ("rules", "weak")},
+                                      if k not in ("rules", "weak")}, "gap": h.gap,
                                    "rules": [dataclasses.asdict(r) for r in h.rules],
                                    "weak": [c.text(h.head) for c in h.weak]}
                           for h in self.heads}}
 
 
 def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
-          max_candidates: int = 300, strategy: str = "bb", penalty: int | None = 1,
+          strategy: str = "usc", penalty: int | None = 1,
           progress=None, example_seconds: float = 0.0, workers: int = 2,
           budget: float | None = None, conflicts: int | None = None) -> LearnResult:
     """Learns every head of the bias from `examples`; `progress(head_result)` per task.
@@ -229,8 +221,8 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
             left = budget - (time.perf_counter() - t0)
             # coverage and grounding take about a third of a head's time: keep it aside
             limit = max(0.1, min(time_limit, 0.67 * left * min(workers, waiting) / waiting))
-        return learn_head(examples, bias, signature, job[0], job[1], limit,
-                          max_candidates, strategy, penalty, conflicts)
+        return learn_head(examples, bias, signature, job[0], job[1], limit, strategy,
+                          penalty, conflicts)
 
     if workers > 1 and len(jobs) > 1:
         with concurrent.futures.ThreadPoolExecutor(workers) as pool:
@@ -262,7 +254,7 @@ def learn_rules(traces, signature, bias, select: str = "above-mean",
     `Bias`) -> learned rules (`LearnResult.program()` is the rule file text).
 
     `select`/`quantile`/`fraction`/`seed` choose the examples as `build_examples`; the other
-    options go to `learn` (time_limit, max_candidates, strategy, penalty, workers)."""
+    options go to `learn` (time_limit, budget, strategy, penalty, workers)."""
     from pomcp_jax.learn.examples import build_examples
     from pomcp_jax.learn.space import load_bias
     from pomcp_jax.traces import Traces, load_traces

@@ -46,7 +46,10 @@ from pomcp_jax.learn.coverage import pack
 @dataclasses.dataclass(frozen=True)
 class Selection:
     """chosen: indices into the candidates; penalty: uncovered weight; length: summed
-    length; optimal: clingo proved the optimum (over the candidates it was given)."""
+    length; optimal: clingo proved the optimum (over the candidates it was given);
+    lower: a proven lower bound on the optimum over those candidates, in the objective's
+    units (penalty * uncovered + length; lexicographic: the uncovered weight), or None
+    when the strategy gives none (bb proves no bound before it finishes)."""
 
     chosen: tuple[int, ...]
     penalty: int
@@ -54,6 +57,7 @@ class Selection:
     optimal: bool
     seconds: float
     greedy_penalty: int
+    lower: int | None = None
 
 
 def objective(chosen, pos: np.ndarray, bad: np.ndarray, positive: np.ndarray,
@@ -242,7 +246,8 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     constant += more
     sub_len = length[keep]
     if not len(keep):  # no rule can help: the empty hypothesis is optimal
-        return Selection((), constant, 0, True, time.perf_counter() - t0, constant)
+        return Selection((), constant, 0, True, time.perf_counter() - t0, constant,
+                         constant * (penalty or 1))
     given = [int(i) for i in np.flatnonzero(np.isin(keep, start))]
     start = greedy(p, b, kind, w, sub_len, max_rules, penalty)
     if (given and (max_rules is None or len(given) <= max_rules)
@@ -280,8 +285,16 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
         chosen = start
     pen, ln = objective(chosen, p, b, kind, w, sub_len)
     pen += constant
+    scale = penalty or 1
+    if optimal:
+        lower = scale * pen + (ln if penalty is not None else 0)
+    elif strategy == "usc" and penalty is not None:
+        # core-guided search raises a lower bound as it goes (clasp's summary.lower)
+        lower = scale * constant + int(sum(ctl.statistics["summary"]["lower"]))
+    else:
+        lower = None
     return Selection(tuple(int(keep[c]) for c in chosen), pen, ln, optimal,
-                     time.perf_counter() - t0, g_pen)
+                     time.perf_counter() - t0, g_pen, lower)
 
 
 def brute_force(pos, bad, positive, weight, length, max_rules: int = 2,

@@ -11,6 +11,9 @@ Bias syntax (one declaration per line; `%` starts a comment):
     cmp guess V >= 50..90/10       `guess(R,V), V >= t` for t = 50, 60, ..., 90
     cmp dist D <= 0,1,2            values: a list and/or ranges lo..hi[/step]
     range guess V 70..80/10        `lo <= V <= hi` for every lo < hi of the list
+    cmp guess V <= all             every value of the feature's range (signature.values):
+                                   `>=` all but the least, `<=` all but the greatest;
+    range dist D all               every lo < hi strictly inside the range
     index L <= 0..9                comparisons on the variable itself (`guess(L,V), L <= 4`)
     weak target guess dist         weak-constraint candidates `:~ target(R), f(R,X). [+-X@l]`
     weakcond target min_dist       optional extra condition `b(R)` of those weak constraints
@@ -139,7 +142,13 @@ def parse_bias(text: str, signature, source: str = "<bias>", maxbody: int | None
             if word == "range" and len(rest) < 3:
                 raise ValueError(f"{where}: use `range FEATURE VAR VALUES`")
             name, vname = feature(rest[0], False), rest[1]
-            values = _values("".join(rest[3 if word == "cmp" else 2:]), where)
+            text = "".join(rest[3 if word == "cmp" else 2:])
+            if text == "all":  # every value of the feature's range that bounds something
+                every = signature.value_range(feats[name].value)
+                values = list({">=": every[1:], "<=": every[:-1]}.get(
+                    rest[2] if word == "cmp" else "", every[1:-1]))
+            else:
+                values = _values(text, where)
             if word == "cmp":
                 conds += [Condition(rest[2], name, t, var=vname) for t in values]
             else:

@@ -1,0 +1,161 @@
+"""The optimum of one head's selection problem over every candidate, with a proof or a gap.
+
+No candidate is left out because of its rank. The exact reductions of `reduce` run first;
+then a known hypothesis (greedy over the best single rules) bounds the rest: every H that
+contains r costs at least len(r) + P * w(bad[r]), so every r whose bound reaches the cost F
+of the known hypothesis is out (`reduce.eliminate`), and so is every r a stronger
+candidate dominates. clingo then solves *pools* of what is left, best single rules first,
+each pool four times the last and warm-started from the best hypothesis so far; a better
+hypothesis lowers F and eliminates more. The optimum is proven when clingo exhausts a pool
+that holds every candidate still left: any cheaper H would have to use a candidate outside.
+
+Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
+
+    bound = min(F, max(threshold bound, min(pool bound, min over the rest of their bounds)))
+
+where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
+optimum when it finished) and the threshold bound is `threshold_bound`. gap = F - bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pomcp_jax.learn import reduce as R
+from pomcp_jax.learn import select as S
+from pomcp_jax.learn.coverage import pack
+
+
+@dataclasses.dataclass(frozen=True)
+class Proof:
+    """The answer for one head.
+
+    chosen: candidate ids (space indices) of the best hypothesis found; cost: its f (in
+    P * uncovered + length units); bound: a proven lower bound on the optimum over the whole
+    candidate space; optimal: bound == cost; sizes: candidates left after each reduction
+    (ordered); pool: candidates clingo was given last; seconds: wall seconds per stage.
+    """
+
+    chosen: tuple[int, ...]
+    cost: int
+    bound: int
+    optimal: bool
+    sizes: dict
+    pool: int
+    seconds: dict
+
+    @property
+    def gap(self) -> int:
+        return self.cost - self.bound
+
+
+def single_costs(p: R.Problem) -> np.ndarray:
+    """int64[R]: f({r}) for every candidate (one rule alone)."""
+    cex = pack(~p.positive)[None, :]
+    wpos = int(p.weight[p.positive].sum())
+    return (p.constant + p.length
+            + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
+
+
+def threshold_bound(p: R.Problem) -> int:
+    """A lower bound on f(H) over every non-empty H of p's candidates.
+
+    Let g = max over the rules of H of the counterexample weight they violate: H pays at
+    least P * g, and covers only positives that rules violating at most g counterexamples
+    cover, so f(H) >= constant + min len + P * (g + w(Pos - that union)). Minimised over g
+    (the candidates sorted by their counterexample weight; a prefix per distinct value)."""
+    if not p.size:
+        return np.iinfo(np.int64).max
+    cex = pack(~p.positive)[None, :]
+    g = p.weighted(p.bad & cex)
+    order = np.argsort(g, kind="stable")
+    union = np.bitwise_or.accumulate(p.good[order], axis=0)
+    last = np.r_[g[order][1:] != g[order][:-1], True]  # the end of each tie group
+    wpos = int(p.weight[p.positive].sum())
+    shortest = np.minimum.accumulate(p.length[order])
+    value = (p.constant + shortest + p.penalty * (g[order] + wpos - p.weighted(union)))
+    return int(value[last].min())
+
+
+def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
+          conflicts: int | None = None, first_pool: int = 256, anchors: int = 64) -> Proof:
+    """The optimum over all candidates of `p` (see the module docstring)."""
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    sizes = {"candidates": p.size}
+    p = R.drop_unpaying(p)
+    sizes["paying"] = p.size
+    p = R.merge_identical(p)
+    sizes["distinct"] = p.size
+    empty = p.cost(())
+    seconds = {"reduce": time.perf_counter() - t0}
+    if not p.size:
+        sizes["left"] = 0
+        seconds["search"] = 0.0
+        return Proof((), empty, empty, True, sizes, 0, seconds)
+
+    # a known hypothesis: greedy (+ local search) over the best single rules
+    t1 = time.perf_counter()
+    single = single_costs(p)
+    top = np.argsort(single, kind="stable")[:first_pool]
+    good, bad = p.take(top).unpacked()
+    start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
+                                            p.length[top], penalty=p.penalty)]
+    best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
+
+    # the bound rule and dominance by the strongest candidates
+    keep = R.lower_bounds(p) < cost
+    keep[list(best)] = True
+    q_ids = np.flatnonzero(keep)
+    q = p.take(q_ids)
+    sizes["bounded"] = q.size
+    strong = np.argsort(single[q_ids], kind="stable")[:anchors]
+    dom = R.dominated(q, strong)
+    best_rows = {int(r) for r in best}
+    dom[[i for i, r in enumerate(q_ids) if int(r) in best_rows]] = False
+    q_ids, q = q_ids[~dom], q.take(~dom)
+    sizes["undominated"] = q.size
+    seconds["bound"] = time.perf_counter() - t1
+
+    # pools: clingo on the best single rules, growing until it holds everything left
+    t2 = time.perf_counter()
+    order = np.argsort(single[q_ids], kind="stable")
+    k, pool_bound, proven, pool = first_pool, None, False, 0
+    while True:
+        rows = np.sort(order[:k])
+        pool = len(rows)
+        good, bad = q.take(rows).unpacked()
+        in_pool = {int(q_ids[r]): i for i, r in enumerate(rows)}
+        warm = tuple(in_pool[r] for r in best if r in in_pool)
+        left = max(deadline - time.perf_counter(), 0.05)
+        sel = S.select(good, bad, q.positive, q.weight, q.length[rows], time_limit=left,
+                       strategy=strategy, penalty=q.penalty, start=warm,
+                       clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
+        found = tuple(sorted(int(q_ids[rows[i]]) for i in sel.chosen))
+        if p.cost(found) < cost:
+            best, cost = found, p.cost(found)
+        pool_bound = None if sel.lower is None else q.constant + sel.lower
+        # candidates outside the pool that could still beat the best hypothesis
+        outside = np.ones(q.size, bool)
+        outside[rows] = False
+        lb = R.lower_bounds(q)
+        rest = outside & (lb < cost)
+        if sel.optimal and not rest.any():
+            proven = True
+            break
+        if not sel.optimal or k >= q.size or time.perf_counter() >= deadline:
+            break
+        k *= 4
+    seconds["search"] = time.perf_counter() - t2
+    if proven:
+        bound = cost
+    else:
+        outside = int(lb[rest].min()) if rest.any() else cost
+        pooled = 0 if pool_bound is None else min(pool_bound, outside)
+        bound = min(cost, max(threshold_bound(q), pooled))
+    sizes["left"] = int(q.size)
+    return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
+                 bool(bound >= cost), sizes, pool, seconds)

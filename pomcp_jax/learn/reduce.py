@@ -1,0 +1,200 @@
+"""Exact reductions of one head's selection problem, on bitsets, before any search.
+
+The problem (ILASP's objective with penalty P): choose a set H of candidate rules minimising
+
+    f(H) = sum of len(r), r in H  +  P * (weight of the examples H does not cover)
+
+where a positive example is covered iff some rule of H derives its inc atom and no rule of
+H violates it (derives an excluded atom), and a counterexample iff no rule violates it.
+With good[r] = the positive examples r derives without violating them and bad[r] = the
+examples r violates, f(H) = sum len + P * w(union bad) + P * w(Pos - union good - union bad):
+only (good, bad, len) of a rule matter.
+
+Every reduction below keeps the optimum value (each comment says why) and the optimum is
+found among what is left; `tests/test_learn_reduce.py` checks this against brute force on
+many random instances:
+
+* unpaying: P * w(good[r]) <= len(r): dropping r from any H loses at most w(good[r]) of
+  coverage and saves len(r), so an optimal H without r exists;
+* identical: rules with the same (good, bad) keep the shortest;
+* examples: examples with the same columns merge (weights add); a positive example no rule
+  derives is a constant cost, a counterexample no rule violates a constant 0;
+* bound: every H containing r pays len(r) + P * w(bad[r] + positives no candidate covers)
+  (all of them are uncovered), so when that is >= the cost F of a known hypothesis, no H
+  containing r beats it;
+* dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
+  (ties broken by index): swapping r for d in any H is no worse.
+
+Rows are bitsets over examples: uint64[R, W], W = ceil(E / 64) (coverage.pack's layout).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pomcp_jax.learn.coverage import pack, row_keys, weight_planes
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """One head's selection problem (R candidates, E examples, W = ceil(E / 64) words).
+
+    Attributes:
+      good: uint64[R, W] positive examples the rule derives and does not violate.
+      bad: uint64[R, W] examples it violates (derives an excluded atom of).
+      positive: bool[E]; weight: int64[E]; length: int64[R]; penalty: P (>= 1).
+      ids: int64[R] the candidates' indices in the space they came from.
+      constant: cost of examples already taken out (paid whatever H is).
+    """
+
+    good: np.ndarray
+    bad: np.ndarray
+    positive: np.ndarray
+    weight: np.ndarray
+    length: np.ndarray
+    ids: np.ndarray
+    penalty: int
+    constant: int = 0
+
+    @property
+    def size(self) -> int:
+        return int(self.length.shape[0])
+
+    def take(self, rows: np.ndarray) -> Problem:
+        """The problem restricted to candidates `rows` (indices or bool[R])."""
+        return dataclasses.replace(self, good=self.good[rows], bad=self.bad[rows],
+                                   length=self.length[rows], ids=self.ids[rows])
+
+    def weighted(self, words: np.ndarray) -> np.ndarray:
+        """int64[R]: the example weight of each row of `words` [R, W]."""
+        total = np.zeros(words.shape[0], np.int64)
+        for scale, plane in weight_planes(self.weight):
+            total += scale * np.bitwise_count(words & plane).sum(1, dtype=np.int64)
+        return total
+
+    def cost(self, chosen) -> int:
+        """f(H) for H = candidate rows `chosen` (the module docstring's objective)."""
+        chosen = list(chosen)
+        w = self.weight
+        if not chosen:
+            return self.constant + self.penalty * int(w[self.positive].sum())
+        good = unpack(np.bitwise_or.reduce(self.good[chosen], axis=0)[None], len(w))[0]
+        bad = unpack(np.bitwise_or.reduce(self.bad[chosen], axis=0)[None], len(w))[0]
+        lost = (self.positive & ~(good & ~bad)) | (~self.positive & bad)
+        return (self.constant + int(self.length[chosen].sum())
+                + self.penalty * int(w[lost].sum()))
+
+    def unpacked(self) -> tuple[np.ndarray, np.ndarray]:
+        """good, bad as bool[R, E] (for the clingo encoding, example merging and tests)."""
+        return unpack(self.good, len(self.weight)), unpack(self.bad, len(self.weight))
+
+
+def unpack(words: np.ndarray, e: int) -> np.ndarray:
+    """uint64[R, W] -> bool[R, e] (coverage.pack's bit order)."""
+    bits = np.unpackbits(words.view(np.uint8), axis=1, count=e, bitorder="little")
+    return bits.view(bool)
+
+
+def problem(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
+            length: np.ndarray, penalty: int, ids: np.ndarray | None = None) -> Problem:
+    """A Problem from coverage words (pos, bad: uint64[R, W] as `coverage.Coverage`):
+    good = pos & ~bad on positive examples (a rule's own violation kills its derivation)."""
+    positive = np.asarray(positive, bool)
+    good = pos & ~bad & pack(positive)[None, :]
+    ids = np.arange(len(length)) if ids is None else np.asarray(ids)
+    return Problem(good, bad.copy(), positive, np.asarray(weight, np.int64),
+                   np.asarray(length, np.int64), ids.astype(np.int64), int(penalty))
+
+
+def from_bool(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight, length,
+              penalty: int) -> Problem:
+    """A Problem from bool[R, E] coverage (tests, small instances)."""
+    return problem(pack(pos), pack(bad), positive, weight, length, penalty)
+
+
+def drop_unpaying(p: Problem) -> Problem:
+    """Candidates with P * w(good) > len only (see the module docstring)."""
+    return p.take(p.penalty * p.weighted(p.good) > p.length)
+
+
+def merge_identical(p: Problem) -> Problem:
+    """One candidate (the shortest, then the first) per distinct (good, bad)."""
+    if p.size < 2:
+        return p
+    order = np.lexsort((np.arange(p.size), p.length))
+    key = np.concatenate([p.good[order], p.bad[order]], axis=1)
+    _, first, inverse = np.unique(row_keys(key), return_index=True, return_inverse=True)
+    if not (key == key[first[inverse.reshape(-1)]]).all():  # a hash collision: exact path
+        _, first = np.unique(key, axis=0, return_index=True)
+    return p.take(np.sort(order[first]))
+
+
+def merge_examples(p: Problem) -> Problem:
+    """Examples with identical columns (kind, good and bad of every candidate) merged, their
+    weights summed; constant examples taken out (see the module docstring).
+
+    Columns are grouped by two random projections (a sort of E pairs instead of a row-wise
+    unique over E x 2R bits) and every column is then checked against its group's first;
+    should two projections ever collide, the exact row-wise unique is used instead."""
+    e = len(p.weight)
+    if not e:
+        return p
+    good, bad = p.unpacked()
+    rng = np.random.default_rng(0x5EED)
+    key = np.zeros((2, e))
+    for rows in (good, bad):
+        for start in range(0, len(rows), 4096):  # chunks bound the float copy's memory
+            chunk = rows[start:start + 4096].astype(np.float32)
+            key += rng.random((2, len(chunk)), np.float32) @ chunk
+    key[0] += 2.0 * len(good) * p.positive
+    _, first, inverse = np.unique(key.T, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    rep = first[inverse]
+    exact = (p.positive == p.positive[rep]).all()
+    exact = exact and (good == good[:, rep]).all() and (bad == bad[:, rep]).all()
+    if not exact:
+        cols = np.concatenate([p.positive[None, :], good, bad], axis=0).T
+        _, first, inverse = np.unique(np.packbits(cols, axis=1), axis=0, return_index=True,
+                                      return_inverse=True)
+        inverse = inverse.reshape(-1)
+    w = np.bincount(inverse, weights=p.weight, minlength=len(first)).astype(np.int64)
+    kind = p.positive[first]
+    never_good = kind & ~good[:, first].any(0)
+    never_bad = ~kind & ~bad[:, first].any(0)
+    kept = first[~never_good & ~never_bad]
+    w_kept = w[~never_good & ~never_bad]
+    return dataclasses.replace(
+        p, good=pack(good[:, kept]), bad=pack(bad[:, kept]), positive=p.positive[kept],
+        weight=w_kept, constant=p.constant + p.penalty * int(w[never_good].sum()))
+
+
+def lower_bounds(p: Problem) -> np.ndarray:
+    """int64[R]: a lower bound on f(H) for every H containing the candidate: its length,
+    the examples it violates, and the positives no candidate covers."""
+    never = pack(p.positive) & ~np.bitwise_or.reduce(p.good, axis=0)
+    return p.constant + p.length + p.penalty * p.weighted(p.bad | never[None, :])
+
+
+def eliminate(p: Problem, incumbent: int) -> Problem:
+    """Candidates that can be in a hypothesis cheaper than `incumbent` (bound rule)."""
+    return p.take(lower_bounds(p) < incumbent)
+
+
+def dominated(p: Problem, anchors: np.ndarray) -> np.ndarray:
+    """bool[R]: candidates dominated by one of `anchors` (row indices), ties by index.
+
+    Exact for every pair it checks; only dominators among the anchors are looked for (a
+    full R x R check costs R^2 W): the caller passes the strongest candidates."""
+    out = np.zeros(p.size, bool)
+    rows = np.arange(p.size)
+    for a in np.asarray(anchors):
+        sub = ~np.any(p.good & ~p.good[a], axis=1)  # good[r] <= good[a]
+        sub &= ~np.any(p.bad[a] & ~p.bad, axis=1)  # bad[a] <= bad[r]
+        sub &= p.length[a] <= p.length
+        # equal rows dominate each other: only the later one is dropped
+        same = sub & (p.length == p.length[a]) & ~np.any(p.good ^ p.good[a], axis=1) \
+            & ~np.any(p.bad ^ p.bad[a], axis=1)
+        out |= sub & (rows != a) & (~same | (rows > a))
+    return out
