@@ -10,7 +10,9 @@ import numpy as np
 
 import domains
 from pomcp_jax.asp import context_facts
+from pomcp_jax.learn import coverage as C
 from pomcp_jax.learn.examples import ExampleSet, Task
+from pomcp_jax.learn.space import build_space, rule_text
 
 
 def signature():
@@ -80,3 +82,17 @@ def planted_examples(program: str, heads: dict[str, bool], n: int, seed: int,
                            np.arange(n, dtype=np.int32), inc, np.ones(n, np.int64), n)
         flipped[head] = f
     return ExampleSet(ctx, tasks, {}, {"contexts": n}), flipped
+
+
+def missed(examples: ExampleSet, bias, head: str, with_var: bool, result) -> np.ndarray:
+    """bool[E]: the examples of `head` that the learned rules of `result` do not cover,
+    by the learner's own coverage (the rules are found in the space by their text)."""
+    task = examples.tasks[head]
+    space = build_space(bias, head, with_var)
+    cov = C.coverage(space, task, examples, 4)
+    pos, bad = cov.unpack("pos"), cov.unpack("bad")
+    texts = {r.text for r in result.rules}
+    sig = signature()
+    rows = [r for r in range(space.size) if rule_text(space, r, bias, sig) in texts]
+    assert len(rows) == len(texts)
+    return ~(np.where(task.inc >= 0, pos[rows].any(0), True) & ~bad[rows].any(0))

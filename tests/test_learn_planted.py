@@ -3,14 +3,12 @@ see learn_helpers) -> the learner recovers those rules at rule distance 0; with 
 of the labels flipped it still does, and the flipped examples are exactly the uncovered
 ones."""
 
-import numpy as np
 import pytest
-from learn_helpers import planted_examples, signature
+from learn_helpers import missed, planted_examples, signature
 
-from pomcp_jax.learn import coverage as C
 from pomcp_jax.learn.distance import distance
 from pomcp_jax.learn.learner import learn_head
-from pomcp_jax.learn.space import build_space, load_bias
+from pomcp_jax.learn.space import load_bias
 
 PLANTED = {
     "east": "east :- target(R), delta_x(R,D), D >= 1.",
@@ -20,20 +18,6 @@ PLANTED = {
               "V >= 90.",
 }
 HEADS = {"east": False, "exit": False, "check": True, "sample": True}
-
-
-def _missed(examples, bias, head, result):
-    """bool[E]: the examples of `head` that the learned rules do not cover."""
-    task = examples.tasks[head]
-    space = build_space(bias, head, HEADS[head])
-    cov = C.coverage(space, task, examples, 4)
-    pos, bad = cov.unpack("pos"), cov.unpack("bad")
-    texts = {r.text for r in result.rules}
-    from pomcp_jax.learn.space import rule_text
-    sig = signature()
-    rows = [r for r in range(space.size) if rule_text(space, r, bias, sig) in texts]
-    assert len(rows) == len(texts)
-    return ~(np.where(task.inc >= 0, pos[rows].any(0), True) & ~bad[rows].any(0))
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +52,7 @@ def test_flipped_labels_still_recover_the_rules_and_are_the_uncovered_ones(noisy
     examples, flipped = noisy
     h, bias = _learn_planted(examples, head)
     assert h.uncovered == flipped[head].sum()
-    assert (_missed(examples, bias, head, h) == flipped[head]).all()
+    assert (missed(examples, bias, head, HEADS[head], h) == flipped[head]).all()
 
 
 def test_a_conflict_limit_gives_the_same_result_on_every_run(noisy):

@@ -1,0 +1,98 @@
+"""The exact reductions and the proof never change the optimum: on many small random
+selection problems, brute force over all 2^R hypotheses agrees with every reduced problem
+and with `exact.solve`, and every bound it reports is at most the true optimum."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from pomcp_jax.learn import exact as X
+from pomcp_jax.learn import reduce as R
+
+
+def random_problem(seed: int, penalty: int):
+    """A random problem whose rules are often duplicates, dominated or unpaying (so that
+    every reduction has something to do); positives can be violated (rules over R)."""
+    rng = np.random.default_rng(seed)
+    r, e = rng.integers(3, 11), rng.integers(4, 24)
+    pos = rng.random((r, e)) < rng.uniform(0.1, 0.6)
+    bad = rng.random((r, e)) < rng.uniform(0.0, 0.3)
+    for i in range(1, r):  # copies and weaker copies of earlier rules
+        if rng.random() < 0.3:
+            j = rng.integers(i)
+            pos[i] = pos[j] & (rng.random(e) < 0.8)
+            bad[i] = bad[j] | (rng.random(e) < 0.1)
+    positive = rng.random(e) < 0.55
+    weight = rng.integers(1, 5, e)
+    length = rng.integers(1, 7, r)
+    return R.from_bool(pos, bad, positive, weight, length, penalty)
+
+
+def all_costs(p: R.Problem) -> np.ndarray:
+    """int64[2^R]: f(H) for every subset H (bit i of the index = candidate i)."""
+    good, bad = p.unpacked()
+    subsets = ((np.arange(2 ** p.size)[:, None] >> np.arange(p.size)) & 1).astype(bool)
+    g = (subsets.astype(int) @ good.astype(int)) > 0
+    b = (subsets.astype(int) @ bad.astype(int)) > 0
+    lost = (p.positive & ~(g & ~b)) | (~p.positive & b)
+    return p.constant + subsets @ p.length + p.penalty * (lost @ p.weight)
+
+
+def optimum(p: R.Problem) -> int:
+    return int(all_costs(p).min())
+
+
+CASES = [(seed, penalty) for seed in range(150) for penalty in (1, 2, 5)]
+
+
+@pytest.mark.parametrize("seed,penalty", CASES[::3] + CASES[1::7])
+def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
+    p = random_problem(seed, penalty)
+    best = optimum(p)
+    assert optimum(R.drop_unpaying(p)) == best
+    assert optimum(R.merge_identical(p)) == best
+    assert optimum(R.merge_examples(p)) == best
+    costs = all_costs(p)
+    for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
+        kept = R.eliminate(p, incumbent)
+        assert min(optimum(kept), incumbent) == best
+    undominated = p.take(~R.dominated(p, np.arange(p.size)))
+    assert optimum(undominated) == best
+
+
+@pytest.mark.parametrize("seed,penalty", CASES)
+def test_exact_solve_proves_the_brute_force_optimum(seed, penalty):
+    p = random_problem(seed, penalty)
+    proof = X.solve(p, time_limit=20, first_pool=4, anchors=3)
+    assert proof.optimal and proof.bound == proof.cost == optimum(p)
+    assert p.cost(np.searchsorted(p.ids, proof.chosen)) == proof.cost
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
+    p = random_problem(seed, 1 + seed % 3)
+    costs = all_costs(p)
+    members = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
+    lb = R.lower_bounds(p)
+    for r in range(p.size):
+        assert lb[r] <= costs[members[:, r] == 1].min()
+    assert X.threshold_bound(p) <= costs[1:].min()
+    # a stopped search (one conflict per pool) still reports a bound <= the optimum
+    proof = X.solve(p, time_limit=20, conflicts=1, first_pool=2, anchors=0)
+    assert proof.bound <= optimum(p) <= proof.cost
+
+
+def test_nothing_to_choose_gives_the_empty_hypothesis_proven():
+    p = R.from_bool(np.zeros((3, 5), bool), np.zeros((3, 5), bool), np.ones(5, bool),
+                    np.ones(5), np.full(3, 2), 1)
+    proof = X.solve(p)
+    assert proof.chosen == () and proof.optimal and proof.cost == 5
+
+
+def test_merged_examples_keep_every_hypothesis_cost():
+    p = random_problem(7, 2)
+    merged = R.merge_examples(p)
+    for k in range(3):
+        for h in itertools.combinations(range(p.size), k):
+            assert merged.cost(h) == p.cost(h)
