@@ -80,23 +80,45 @@ def threshold_bound(p: R.Problem) -> int:
     return int(value[last].min())
 
 
-def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
-          conflicts: int | None = None, first_pool: int = 256, anchors: int = 64) -> Proof:
-    """The optimum over all candidates of `p` (see the module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """A head after the reductions and the bound, before the search.
+
+    p: the paying, distinct candidates (rows index p); rows: the rows still left (bound
+    and dominance); order: those rows, best single rule first; best/cost: the known
+    hypothesis (rows of p) and its f."""
+
+    p: R.Problem
+    rows: np.ndarray
+    order: np.ndarray
+    best: tuple[int, ...]
+    cost: int
+    sizes: dict
+    seconds: dict
+
+    @property
+    def left(self) -> int:
+        return len(self.rows)
+
+
+def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
+            max_dominance: int = 8192) -> Prepared:
+    """The exact reductions, a known hypothesis and the bound rule (module docstring).
+    Dominance by the `anchors` strongest candidates is checked only when at most
+    `max_dominance` candidates are left (a proof is then within reach; it costs R W per
+    anchor)."""
     t0 = time.perf_counter()
-    deadline = t0 + time_limit
     sizes = {"candidates": p.size}
     p = R.drop_unpaying(p)
     sizes["paying"] = p.size
     p = R.merge_identical(p)
     sizes["distinct"] = p.size
-    empty = p.cost(())
     seconds = {"reduce": time.perf_counter() - t0}
+    empty = p.cost(())
     if not p.size:
         sizes["left"] = 0
-        seconds["search"] = 0.0
-        return Proof((), empty, empty, True, sizes, 0, seconds)
-
+        return Prepared(p, np.zeros(0, np.int64), np.zeros(0, np.int64), (), empty, sizes,
+                        {**seconds, "bound": 0.0})
     # a known hypothesis: greedy (+ local search) over the best single rules
     t1 = time.perf_counter()
     single = single_costs(p)
@@ -105,57 +127,67 @@ def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
     best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
-
-    # the bound rule and dominance by the strongest candidates
+    # the bound rule, then dominance by the strongest candidates (the known rules stay)
     keep = R.lower_bounds(p) < cost
     keep[list(best)] = True
-    q_ids = np.flatnonzero(keep)
-    q = p.take(q_ids)
-    sizes["bounded"] = q.size
-    strong = np.argsort(single[q_ids], kind="stable")[:anchors]
-    dom = R.dominated(q, strong)
-    best_rows = {int(r) for r in best}
-    dom[[i for i, r in enumerate(q_ids) if int(r) in best_rows]] = False
-    q_ids, q = q_ids[~dom], q.take(~dom)
-    sizes["undominated"] = q.size
+    rows = np.flatnonzero(keep)
+    sizes["bounded"] = len(rows)
+    if len(rows) <= max_dominance:  # it only matters where a proof is within reach
+        strong = np.argsort(single[rows], kind="stable")[:anchors]
+        dom = R.dominated(p.take(rows), strong) & ~np.isin(rows, best)
+        rows = rows[~dom]
+    sizes["left"] = len(rows)
     seconds["bound"] = time.perf_counter() - t1
+    order = rows[np.argsort(single[rows], kind="stable")]
+    return Prepared(p, rows, order, best, cost, sizes, seconds)
 
-    # pools: clingo on the best single rules, growing until it holds everything left
-    t2 = time.perf_counter()
-    order = np.argsort(single[q_ids], kind="stable")
-    k, pool_bound, proven, pool = first_pool, None, False, 0
+
+def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
+           conflicts: int | None = None, first_pool: int = 256) -> Proof:
+    """Growing clingo pools over what `prepare` left, until proven or out of time."""
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    p, best, cost = prep.p, prep.best, prep.cost
+
+    def finish(bound: int, pool: int) -> Proof:  # with the best hypothesis at that point
+        return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
+                     bool(bound >= cost), prep.sizes, pool,
+                     {**prep.seconds, "search": time.perf_counter() - t0})
+
+    if not prep.left:
+        return finish(cost, 0)
+    q = p.take(prep.rows)  # the bounds below hold for hypotheses of what is left
+    lb = R.lower_bounds(q)
+    position = {int(r): i for i, r in enumerate(prep.rows)}
+    k = first_pool
     while True:
-        rows = np.sort(order[:k])
-        pool = len(rows)
-        good, bad = q.take(rows).unpacked()
-        in_pool = {int(q_ids[r]): i for i, r in enumerate(rows)}
-        warm = tuple(in_pool[r] for r in best if r in in_pool)
+        pool = np.sort(prep.order[:k])
+        good, bad = p.take(pool).unpacked()
+        warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
         left = max(deadline - time.perf_counter(), 0.05)
-        sel = S.select(good, bad, q.positive, q.weight, q.length[rows], time_limit=left,
-                       strategy=strategy, penalty=q.penalty, start=warm,
+        sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
+                       strategy=strategy, penalty=p.penalty, start=warm,
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
-        found = tuple(sorted(int(q_ids[rows[i]]) for i in sel.chosen))
+        found = tuple(sorted(int(pool[i]) for i in sel.chosen))
         if p.cost(found) < cost:
             best, cost = found, p.cost(found)
-        pool_bound = None if sel.lower is None else q.constant + sel.lower
-        # candidates outside the pool that could still beat the best hypothesis
-        outside = np.ones(q.size, bool)
-        outside[rows] = False
-        lb = R.lower_bounds(q)
-        rest = outside & (lb < cost)
+        # the candidates outside the pool that could still beat the best hypothesis
+        rest = lb < cost
+        rest[[position[int(r)] for r in pool]] = False
         if sel.optimal and not rest.any():
-            proven = True
-            break
-        if not sel.optimal or k >= q.size or time.perf_counter() >= deadline:
+            return finish(cost, len(pool))
+        if not sel.optimal or k >= prep.left or time.perf_counter() >= deadline:
             break
         k *= 4
-    seconds["search"] = time.perf_counter() - t2
-    if proven:
-        bound = cost
-    else:
-        outside = int(lb[rest].min()) if rest.any() else cost
-        pooled = 0 if pool_bound is None else min(pool_bound, outside)
-        bound = min(cost, max(threshold_bound(q), pooled))
-    sizes["left"] = int(q.size)
-    return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
-                 bool(bound >= cost), sizes, pool, seconds)
+    outside = int(lb[rest].min()) if rest.any() else cost
+    pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
+    return finish(min(cost, max(threshold_bound(q), pooled)), len(pool))
+
+
+def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
+          conflicts: int | None = None, first_pool: int = 256, anchors: int = 64) -> Proof:
+    """The optimum over all candidates of `p` (see the module docstring)."""
+    t0 = time.perf_counter()
+    prep = prepare(p, first_pool, anchors)
+    left = time_limit - (time.perf_counter() - t0)
+    return search(prep, left, strategy, conflicts, first_pool)

@@ -38,7 +38,7 @@ class HeadResult:
     """One head's learning task. Weights are merged-example weights (= raw examples).
 
     uncovered/total: example weight not covered / all; space: |S_M|; distinct: candidates
-    with distinct coverage that cover something; sizes: candidates left after each exact
+    with distinct coverage that can pay for their length; sizes: candidates left after each exact
     reduction (`exact.Proof.sizes`); cost: the objective of the rules (penalty * uncovered +
     length); bound: a proven lower bound on the optimum over the whole space; optimal:
     bound == cost (proven); pool: candidates clingo was given last; seconds: wall (and
@@ -76,52 +76,73 @@ def lexicographic_penalty(length: np.ndarray, positives: int) -> int:
     return 1 + int(length.max(initial=1)) * max(int(positives), 1)
 
 
-def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
-               time_limit: float = 10.0, strategy: str = "usc", penalty: int | None = 1,
-               conflicts: int | None = None) -> HeadResult:
-    """Learns the rules of one head (see the module docstring). `conflicts` caps clingo's
-    search per pool (`--solve-limit`): unlike the wall-clock `time_limit`, the result then
-    does not depend on the machine's load (for reproducible sweeps)."""
+@dataclasses.dataclass(frozen=True)
+class HeadTask:
+    """One head after coverage and the exact reductions (`exact.prepare`), ready to search."""
+
+    head: str
+    with_var: bool
+    space: object
+    distinct: int
+    prep: X.Prepared
+    seconds: dict
+
+
+def prepare_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
+                 penalty: int | None = 1) -> HeadTask:
+    """The space, its coverage and the exact reductions of one head."""
     task = examples.tasks[head]
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
     t0, c0 = time.perf_counter(), time.process_time()
     space = build_space(bias, head, with_var)
     t1, c1 = time.perf_counter(), time.process_time()
     cov = C.coverage(space, task, examples, n)
-    keep = C.collapse(space, cov)
     t2, c2 = time.perf_counter(), time.process_time()
     positive = task.inc >= 0
-    w = task.weight
     p_eff = penalty if penalty is not None else lexicographic_penalty(space.length,
                                                                       positive.sum())
-    problem = R.problem(cov.pos[keep], cov.bad[keep], positive, w, space.length[keep],
-                        p_eff, ids=keep)
-    proof = X.solve(problem, time_limit, strategy, conflicts)
+    prep = X.prepare(R.problem(cov.pos, cov.bad, positive, task.weight, space.length, p_eff))
     t3, c3 = time.perf_counter(), time.process_time()
-    chosen = list(proof.chosen)
-    pos = cov.unpack("pos")[chosen] if chosen else np.zeros((0, len(w)), bool)
-    bad = cov.unpack("bad")[chosen] if chosen else np.zeros((0, len(w)), bool)
+    # *_cpu: process CPU seconds (all threads: per stage only with workers=1)
+    seconds = {"space": t1 - t0, "coverage": t2 - t1, "reduction": t3 - t2,
+               "space_cpu": c1 - c0, "coverage_cpu": c2 - c1, "reduction_cpu": c3 - c2}
+    return HeadTask(head, with_var, space, prep.sizes["distinct"], prep, seconds)
+
+
+def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
+                time_limit: float = 10.0, strategy: str = "usc",
+                conflicts: int | None = None) -> HeadResult:
+    """The search of a prepared head (`exact.search`), its rules and their coverage."""
+    head, with_var, space = job.head, job.with_var, job.space
+    task = examples.tasks[head]
+    n = dict(signature.entities)[bias.entity] if bias.entity else 1
+    t0, c0 = time.perf_counter(), time.process_time()
+    proof = X.search(job.prep, time_limit, strategy, conflicts)
+    t1, c1 = time.perf_counter(), time.process_time()
+    p = job.prep.p
+    rows = [int(np.flatnonzero(p.ids == r)[0]) for r in proof.chosen]
+    good, bad = p.take(np.array(rows, np.int64)).unpacked()
+    w, positive = p.weight, p.positive
     rules = []
-    for i, r in enumerate(chosen):
+    for i, r in enumerate(proof.chosen):
         conds = [space.conditions[j] for j in space.body[r] if j >= 0]
         rules.append(LearnedRule(conditions_text(conds, head, with_var, bias, signature),
-                                 int(w[pos[i] & ~bad[i]].sum()), int(w[bad[i]].sum())))
-    covered = np.where(positive, pos.any(0), True) & ~bad.any(0)
+                                 int(w[good[i]].sum()), int(w[bad[i]].sum())))
+    covered = np.where(positive, good.any(0), True) & ~bad.any(0)
     result = HeadResult(
         head, tuple(rules), int(w[~covered].sum()), int(w.sum()),
         int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
-        space_size(bias, head), len(keep), proof.sizes, proof.cost, proof.bound,
+        space_size(bias, head), job.distinct, proof.sizes, proof.cost, proof.bound,
         proof.optimal, proof.pool,
-        # *_cpu: process CPU seconds (all threads: per stage only with workers=1)
-        {"space": t1 - t0, "coverage": t2 - t1, "selection": t3 - t2,
-         **{f"selection_{k}": v for k, v in proof.seconds.items()},
-         "space_cpu": c1 - c0, "coverage_cpu": c2 - c1, "selection_cpu": c3 - c2})
+        {**job.seconds, "search": t1 - t0, "search_cpu": c1 - c0,
+         "selection": job.seconds["reduction"] + t1 - t0,
+         **{f"proof_{k}": v for k, v in proof.seconds.items()}})
     weak = dict(bias.weak).get(head)
     order = examples.orderings.get(head)
     if weak and order is not None and rules:
         t4 = time.perf_counter()
         cand = np.zeros((len(next(iter(examples.contexts.values()))), n), bool)
-        for r in chosen:
+        for r in proof.chosen:
             d = np.ones_like(cand)
             for j in space.body[r]:
                 if j >= 0:
@@ -132,7 +153,20 @@ def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var:
         result = dataclasses.replace(result, weak=cs, weak_respected=ok, weak_total=total,
                                      seconds={**result.seconds,
                                               "weak": time.perf_counter() - t4})
+    assert len(task.weight) == len(w)
     return result
+
+
+def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
+               time_limit: float = 10.0, strategy: str = "usc", penalty: int | None = 1,
+               conflicts: int | None = None) -> HeadResult:
+    """Learns the rules of one head (see the module docstring). `conflicts` caps clingo's
+    search per pool (`--solve-limit`): unlike the wall-clock `time_limit`, the result then
+    does not depend on the machine's load (for reproducible sweeps)."""
+    t0 = time.perf_counter()
+    job = prepare_head(examples, bias, signature, head, with_var, penalty)
+    left = max(time_limit - (time.perf_counter() - t0), 0.05)
+    return finish_head(examples, bias, signature, job, left, strategy, conflicts)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,48 +233,46 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
           budget: float | None = None, conflicts: int | None = None) -> LearnResult:
     """Learns every head of the bias from `examples`; `progress(head_result)` per task.
 
-    `budget` (seconds, optional) bounds the whole call: each head, when it starts, gets
-    `time_limit` or its share of what is left (left * workers / heads not started), so easy
-    heads that prove their optimum early leave time to the hard ones.
+    Two passes: every head is prepared (coverage and the exact reductions), then searched,
+    the heads with the fewest candidates left first: they are the ones a proof is in reach
+    of. `budget` (seconds, optional) bounds the search pass: each head, when it starts, gets
+    `time_limit` or its share of what is left (left * workers / heads not started), so heads
+    that prove their optimum early leave time to the hard ones.
 
     Head tasks are independent (the paper's assumption), so `workers` threads run them side
     by side: numpy's bit operations and clingo's search release the GIL, so two threads use
     two cores without pickling the examples to other processes. Results keep bias order."""
     jobs = [(head, with_var) for head, with_var in bias.heads
             if head in examples.tasks and len(examples.tasks[head].weight)]
-
     t0 = time.perf_counter()
-    lock, started = threading.Lock(), [0]
+    threads = concurrent.futures.ThreadPoolExecutor(max(workers, 1))
+    with threads:
+        tasks = list(threads.map(
+            lambda job: prepare_head(examples, bias, signature, job[0], job[1], penalty),
+            jobs))
+        t1 = time.perf_counter()
+        lock, started = threading.Lock(), [0]
 
-    def one(job):
-        limit = time_limit
-        if budget is not None:
-            with lock:
-                waiting = len(jobs) - started[0]
-                started[0] += 1
-            left = budget - (time.perf_counter() - t0)
-            # coverage and grounding take about a third of a head's time: keep it aside
-            limit = max(0.1, min(time_limit, 0.67 * left * min(workers, waiting) / waiting))
-        return learn_head(examples, bias, signature, job[0], job[1], limit, strategy,
-                          penalty, conflicts)
-
-    if workers > 1 and len(jobs) > 1:
-        with concurrent.futures.ThreadPoolExecutor(workers) as pool:
-            futures = [pool.submit(one, job) for job in jobs]
-            heads = []
-            for f in futures:
-                heads.append(f.result())
-                if progress:
-                    progress(heads[-1])
-    else:
-        heads = []
-        for job in jobs:
-            heads.append(one(job))
+        def one(job: HeadTask) -> HeadResult:
+            limit = time_limit
+            if budget is not None:
+                with lock:
+                    waiting = len(tasks) - started[0]
+                    started[0] += 1
+                left = budget - (time.perf_counter() - t1)
+                limit = max(0.1, min(time_limit, left * min(workers, waiting) / waiting))
+            result = finish_head(examples, bias, signature, job, limit, strategy, conflicts)
             if progress:
-                progress(heads[-1])
-    seconds = {"examples": example_seconds}
-    for stage in ("space", "coverage", "selection", "weak", "space_cpu", "coverage_cpu",
-                  "selection_cpu"):
+                with lock:
+                    progress(result)
+            return result
+
+        easy_first = sorted(tasks, key=lambda job: job.prep.left)
+        done = {h.head: h for h in threads.map(one, easy_first)}
+    heads = [done[job.head] for job in tasks]
+    seconds = {"examples": example_seconds, "prepare_wall": t1 - t0}
+    for stage in ("space", "coverage", "reduction", "search", "weak", "space_cpu",
+                  "coverage_cpu", "reduction_cpu", "search_cpu"):
         seconds[stage] = sum(h.seconds.get(stage, 0.0) for h in heads)
     seconds["heads_wall"] = time.perf_counter() - t0  # < the stage sum with workers > 1
     return LearnResult(tuple(heads), examples.raw_examples, examples.merged_examples,
