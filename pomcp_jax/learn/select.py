@@ -288,7 +288,7 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     scale = penalty or 1
     if optimal:
         lower = scale * pen + (ln if penalty is not None else 0)
-    elif strategy == "usc" and penalty is not None:
+    elif strategy.startswith("usc") and penalty is not None:
         # core-guided search raises a lower bound as it goes (clasp's summary.lower)
         lower = scale * constant + int(sum(ctl.statistics["summary"]["lower"]))
     else:
