@@ -4,9 +4,9 @@ No candidate is left out because of its rank. The exact reductions of `reduce` r
 then a known hypothesis (greedy over the best single rules) bounds the rest: every H that
 contains r costs at least len(r) + P * w(bad[r]), so every r whose bound reaches the cost F
 of the known hypothesis is out (`reduce.eliminate`), and so is every r a stronger
-candidate dominates. clingo then solves *pools* of what is left, best single rules first,
-each pool four times the last and warm-started from the best hypothesis so far; a better
-hypothesis lowers F and eliminates more. The optimum is proven when clingo exhausts a pool
+candidate dominates. clingo then solves a *pool* of the best single rules (quick: a better
+known hypothesis, and the proof where little is left), then one of everything left, each
+warm-started from the best hypothesis so far. The optimum is proven when clingo exhausts a pool
 that holds every candidate still left: any cheaper H would have to use a candidate outside.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
@@ -143,8 +143,10 @@ def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
 
 
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
-           conflicts: int | None = None, first_pool: int = 256) -> Proof:
-    """Growing clingo pools over what `prepare` left, until proven or out of time."""
+           conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192
+           ) -> Proof:
+    """clingo on the `first_pool` best single rules, then on everything left (at most
+    `max_pool` candidates: grounding grows with R E), until proven or out of time."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
@@ -176,9 +178,12 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         rest[[position[int(r)] for r in pool]] = False
         if sel.optimal and not rest.any():
             return finish(cost, len(pool))
-        if not sel.optimal or k >= prep.left or time.perf_counter() >= deadline:
+        k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
+        # grounding and example merging alone take about a second per 2,500 candidates:
+        # a pool that could not even be searched is not started
+        if (not sel.optimal or len(pool) >= k
+                or deadline - time.perf_counter() < 3 * k / 2500):
             break
-        k *= 4
     outside = int(lb[rest].min()) if rest.any() else cost
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
     return finish(min(cost, max(threshold_bound(q), pooled)), len(pool))
