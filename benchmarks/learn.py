@@ -1,5 +1,6 @@
-"""Benchmark of the rule learner on real trace files: the time of each stage, |S_M|,
-examples before/after merging, and per head whether the optimum was proven.
+"""Benchmark of the rule learner on real trace files: the time of each stage, |S_M|, the
+candidates left after each exact reduction, examples before/after merging, and per head
+the cost, the proven lower bound and whether the optimum was proven over the whole space.
 
     python benchmarks/learn.py TRACES [--bias FILE] [--time-limit S] [--repeat 2]
         [--workers 2] [--budget S] [--reference rules/rocksample_paper.lp] [--json OUT]
@@ -46,8 +47,8 @@ def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int
            "uncovered_pct": 100 * result.uncovered_fraction,
            "examples_s": t1 - t0, "examples_cpu": c1 - c0, "total_s": t2 - t0,
            "total_cpu": c2 - c0, "stages": result.seconds,
-           "heads": {h.head: {"space": h.space, "distinct": h.distinct,
-                              "considered": h.considered, "optimal": h.optimal,
+           "heads": {h.head: {"space": h.space, "sizes": h.sizes, "pool": h.pool,
+                              "cost": h.cost, "bound": h.bound, "optimal": h.optimal,
                               "uncovered": h.uncovered, "total": h.total,
                               "seconds": h.seconds} for h in result.heads}}
     if reference:
@@ -69,21 +70,24 @@ def show(r: dict) -> None:
     if r["workers"] == 1:
         print("  stages (wall / CPU s): " + ", ".join(
             f"{k} {s[k]:.2f}/{s.get(k + '_cpu', float('nan')):.2f}"
-            for k in ("space", "coverage", "selection")))
+            for k in ("space", "coverage", "reduction", "search")))
         for h, v in r["heads"].items():
-            print(f"    {h:<9} |S_M| {v['space']:>6} distinct {v['distinct']:>6} clingo "
-                  f"{v['considered']:>4} {'optimal' if v['optimal'] else 'best found':<10} "
-                  f"uncovered {v['uncovered']}/{v['total']}  sel "
-                  f"{v['seconds']['selection']:.2f}/{v['seconds']['selection_cpu']:.2f} s")
+            state = "optimal" if v["optimal"] else f"bound {v['bound']}"
+            print(f"    {h:<9} |S_M| {v['space']:>6} "
+                  + " -> ".join(str(n) for n in v["sizes"].values())
+                  + f" pool {v['pool']:>5} cost {v['cost']} {state:<10} uncovered "
+                  f"{v['uncovered']}/{v['total']}  reduce+search "
+                  f"{v['seconds']['reduction'] + v['seconds']['search']:.2f} s")
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("traces")
     ap.add_argument("--bias")
-    ap.add_argument("--time-limit", type=float, default=2.0)
+    ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--budget", type=float, help="learn(budget=...) for the multi-worker runs")
+    ap.add_argument("--budget", type=float, default=4.0,
+                    help="learn(budget=...) for the multi-worker runs (4, the CLI default)")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--reference")
     ap.add_argument("--json")

@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from pomcp_jax.learn import bounds as B
 from pomcp_jax.learn import exact as X
 from pomcp_jax.learn import reduce as R
 
@@ -55,7 +56,7 @@ def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
     assert optimum(R.merge_examples(p)) == best
     costs = all_costs(p)
     for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
-        kept = R.eliminate(p, incumbent)
+        kept = p.take(B.eliminate(p, incumbent))
         assert min(optimum(kept), incumbent) == best
     undominated = p.take(~R.dominated(p, np.arange(p.size)))
     assert optimum(undominated) == best
@@ -69,15 +70,15 @@ def test_exact_solve_proves_the_brute_force_optimum(seed, penalty):
     assert p.cost(np.searchsorted(p.ids, proof.chosen)) == proof.cost
 
 
-@pytest.mark.parametrize("seed", range(40))
+@pytest.mark.parametrize("seed", range(150))
 def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
     p = random_problem(seed, 1 + seed % 3)
     costs = all_costs(p)
     members = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
-    lb = R.lower_bounds(p)
-    for r in range(p.size):
-        assert lb[r] <= costs[members[:, r] == 1].min()
-    assert X.threshold_bound(p) <= costs[1:].min()
+    for lb in (B.simple_bounds(p), B.member_bounds(p)):
+        for r in range(p.size):
+            assert lb[r] <= costs[members[:, r] == 1].min()
+    assert B.threshold_bound(p) <= costs[1:].min()
     # a stopped search (one conflict per pool) still reports a bound <= the optimum
     proof = X.solve(p, time_limit=20, conflicts=1, first_pool=2, anchors=0)
     assert proof.bound <= optimum(p) <= proof.cost

@@ -45,9 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="usc", choices=("bb", "usc"),
                         help="clingo --opt-strategy for the candidate pools (usc: "
                              "core-guided, it also proves a lower bound when stopped)")
-    parser.add_argument("--time-budget", type=float, default=6.0,
-                        help="selection seconds for all heads together, shared out as heads "
-                             "start (6; the whole command then takes about 10 s)")
+    parser.add_argument("--time-budget", type=float,
+                        help="search seconds for all heads together, shared out as heads start "
+                             "(default 4, so that the whole command takes under 10 s; none "
+                             "with --conflict-limit, whose results must not depend on load)")
     parser.add_argument("--conflict-limit", type=int,
                         help="clingo conflicts per candidate pool: a load-independent limit "
                              "(reproducible results; combine with a generous --time-limit)")
@@ -106,7 +107,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"wrote {len(paths)} ILASP tasks to {args.export_ilasp}")
     result = learn(examples, bias, sig, args.time_limit, args.strategy,
                    args.penalty or None, progress, example_seconds=t1 - t0,
-                   workers=args.workers, budget=args.time_budget,
+                   workers=args.workers,
+                   budget=args.time_budget if args.time_budget is not None else (
+                       None if args.conflict_limit else 4.0),
                    conflicts=args.conflict_limit)
     text = result.program()
     compile_rules(text, sig)  # the output must be a rule file the planner accepts

@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from pomcp_jax.learn import bounds as B
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
 from pomcp_jax.learn.coverage import pack
@@ -58,26 +59,6 @@ def single_costs(p: R.Problem) -> np.ndarray:
     wpos = int(p.weight[p.positive].sum())
     return (p.constant + p.length
             + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
-
-
-def threshold_bound(p: R.Problem) -> int:
-    """A lower bound on f(H) over every non-empty H of p's candidates.
-
-    Let g = max over the rules of H of the counterexample weight they violate: H pays at
-    least P * g, and covers only positives that rules violating at most g counterexamples
-    cover, so f(H) >= constant + min len + P * (g + w(Pos - that union)). Minimised over g
-    (the candidates sorted by their counterexample weight; a prefix per distinct value)."""
-    if not p.size:
-        return np.iinfo(np.int64).max
-    cex = pack(~p.positive)[None, :]
-    g = p.weighted(p.bad & cex)
-    order = np.argsort(g, kind="stable")
-    union = np.bitwise_or.accumulate(p.good[order], axis=0)
-    last = np.r_[g[order][1:] != g[order][:-1], True]  # the end of each tie group
-    wpos = int(p.weight[p.positive].sum())
-    shortest = np.minimum.accumulate(p.length[order])
-    value = (p.constant + shortest + p.penalty * (g[order] + wpos - p.weighted(union)))
-    return int(value[last].min())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,9 +109,7 @@ def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
                                             p.length[top], penalty=p.penalty)]
     best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
     # the bound rule, then dominance by the strongest candidates (the known rules stay)
-    keep = R.lower_bounds(p) < cost
-    keep[list(best)] = True
-    rows = np.flatnonzero(keep)
+    rows = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
     if len(rows) <= max_dominance:  # it only matters where a proof is within reach
         strong = np.argsort(single[rows], kind="stable")[:anchors]
@@ -159,7 +138,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     if not prep.left:
         return finish(cost, 0)
     q = p.take(prep.rows)  # the bounds below hold for hypotheses of what is left
-    lb = R.lower_bounds(q)
+    lb = B.member_bounds(q)
     position = {int(r): i for i, r in enumerate(prep.rows)}
     k = first_pool
     while True:
@@ -186,7 +165,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
             break
     outside = int(lb[rest].min()) if rest.any() else cost
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
-    return finish(min(cost, max(threshold_bound(q), pooled)), len(pool))
+    return finish(min(cost, max(B.threshold_bound(q), pooled)), len(pool))
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",

@@ -19,9 +19,8 @@ many random instances:
 * identical: rules with the same (good, bad) keep the shortest;
 * examples: examples with the same columns merge (weights add); a positive example no rule
   derives is a constant cost, a counterexample no rule violates a constant 0;
-* bound: every H containing r pays len(r) + P * w(bad[r] + positives no candidate covers)
-  (all of them are uncovered), so when that is >= the cost F of a known hypothesis, no H
-  containing r beats it;
+* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`)
+  is >= the cost F of a known hypothesis, no H containing r beats it;
 * dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
   (ties broken by index): swapping r for d in any H is no worse.
 
@@ -168,18 +167,6 @@ def merge_examples(p: Problem) -> Problem:
     return dataclasses.replace(
         p, good=pack(good[:, kept]), bad=pack(bad[:, kept]), positive=p.positive[kept],
         weight=w_kept, constant=p.constant + p.penalty * int(w[never_good].sum()))
-
-
-def lower_bounds(p: Problem) -> np.ndarray:
-    """int64[R]: a lower bound on f(H) for every H containing the candidate: its length,
-    the examples it violates, and the positives no candidate covers."""
-    never = pack(p.positive) & ~np.bitwise_or.reduce(p.good, axis=0)
-    return p.constant + p.length + p.penalty * p.weighted(p.bad | never[None, :])
-
-
-def eliminate(p: Problem, incumbent: int) -> Problem:
-    """Candidates that can be in a hypothesis cheaper than `incumbent` (bound rule)."""
-    return p.take(lower_bounds(p) < incumbent)
 
 
 def dominated(p: Problem, anchors: np.ndarray) -> np.ndarray:
