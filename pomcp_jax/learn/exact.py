@@ -83,7 +83,7 @@ class Prepared:
 
 
 def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
-            max_dominance: int = 8192) -> Prepared:
+            max_dominance: int = 2048) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     Dominance by the `anchors` strongest candidates is checked only when at most
     `max_dominance` candidates are left (a proof is then within reach; it costs R W per
