@@ -273,7 +273,8 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
                    list(model.cost)]
 
     with ctl.solve(on_model=on_model, async_=True) as handle:
-        finished = handle.wait(time_limit)
+        # the limit covers the whole call: merging, greedy and grounding count against it
+        finished = handle.wait(max(time_limit - (time.perf_counter() - t0), 0.01))
         if not finished:
             handle.cancel()
         result = handle.get()
