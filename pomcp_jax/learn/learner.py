@@ -25,6 +25,8 @@ from pomcp_jax.learn import select as S
 from pomcp_jax.learn.examples import ExampleSet
 from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
 
+STAGES = ("space", "coverage", "reduction", "search", "weak")  # wall seconds per head
+
 
 @dataclasses.dataclass(frozen=True)
 class LearnedRule:
@@ -197,7 +199,7 @@ class LearnResult:
                       if h.optimal else f"optimal: false (cost {h.cost}, lower bound "
                       f"{h.bound}, gap {h.gap})")
             lines.append(f"% {status}; seconds: " + ", ".join(
-                f"{k} {v:.2f}" for k, v in h.seconds.items() if not k.endswith("_cpu")))
+                f"{k} {h.seconds[k]:.2f}" for k in STAGES if k in h.seconds))
             as_choice = bool(h.weak)
             for r in h.rules:
                 lines.append(f"% covers {r.covers}, violates {r.violates}")
@@ -271,8 +273,7 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
         done = {h.head: h for h in threads.map(one, easy_first)}
     heads = [done[job.head] for job in tasks]
     seconds = {"examples": example_seconds, "prepare_wall": t1 - t0}
-    for stage in ("space", "coverage", "reduction", "search", "weak", "space_cpu",
-                  "coverage_cpu", "reduction_cpu", "search_cpu"):
+    for stage in STAGES + ("space_cpu", "coverage_cpu", "reduction_cpu", "search_cpu"):
         seconds[stage] = sum(h.seconds.get(stage, 0.0) for h in heads)
     seconds["heads_wall"] = time.perf_counter() - t0  # < the stage sum with workers > 1
     return LearnResult(tuple(heads), examples.raw_examples, examples.merged_examples,
