@@ -3,6 +3,7 @@ import pytest
 from learn_helpers import answer_set, contexts, facts, signature
 
 from pomcp_jax.learn import coverage as C
+from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn.examples import ExampleSet, Task
 from pomcp_jax.learn.space import build_space, load_bias, rule_text
 
@@ -39,7 +40,7 @@ def test_numpy_coverage_equals_clingo_brave_coverage(head, with_var):
             assert ours[e] == want, (program, e, inc[e], derived)
 
 
-def test_collapse_keeps_one_shortest_rule_per_distinct_coverage():
+def test_merge_identical_keeps_one_shortest_rule_per_distinct_coverage():
     sig = signature()
     bias = load_bias("rules/rocksample.bias", sig, maxbody=2)
     n = 60
@@ -48,11 +49,11 @@ def test_collapse_keeps_one_shortest_rule_per_distinct_coverage():
     task = Task("check", "rock", 4, np.arange(n, dtype=np.int32), inc, np.ones(n, np.int64), n)
     space = build_space(bias, "check", True)
     cov = C.coverage(space, task, ExampleSet(ctx, {"check": task}, {}, {}), 4)
-    keep = C.collapse(space, cov)
-    key = np.concatenate([cov.pos, cov.bad], axis=1)
-    good = np.bitwise_count(cov.pos & ~cov.bad).sum(1) > 0
-    distinct = {row.tobytes() for row in key[good]}
-    assert len(keep) == len(distinct) == len({key[k].tobytes() for k in keep})
-    for k in keep:
+    p = R.problem(cov.pos, cov.bad, inc >= 0, task.weight, space.length, 1)
+    kept = R.merge_identical(p)
+    key = np.concatenate([p.good, p.bad], axis=1)
+    assert len(kept.ids) == len({row.tobytes() for row in key})
+    assert len({key[k].tobytes() for k in kept.ids}) == len(kept.ids)
+    for k in kept.ids:
         same = (key == key[k]).all(1)
         assert space.length[k] == space.length[same].min()

@@ -140,27 +140,7 @@ def weight_planes(weight: np.ndarray) -> list[tuple[int, np.ndarray]]:
 
 def row_keys(words: np.ndarray) -> np.ndarray:
     """uint64[R]: a hash of each row of `words` [R, W] (random odd multipliers, wrapping).
-    Only a grouping hint: `collapse` checks every group against its representative."""
+    Only a grouping hint: `reduce.merge_identical` checks every group against its first."""
     mult = np.random.default_rng(0x5EED).integers(1, 2**63, words.shape[1], np.uint64) | 1
     with np.errstate(over="ignore"):
         return (words * mult[None, :]).sum(1, dtype=np.uint64)
-
-
-def collapse(space: Space, cov: Coverage) -> np.ndarray:
-    """Indices of the rules kept: one (the shortest, then first) per distinct coverage,
-    and only rules that cover some example without violating it (others are never in an
-    optimal hypothesis: dropping one uncovers nothing and shortens it).
-
-    Rows are grouped by a 64-bit hash (a 1-D sort instead of numpy's slow row-wise unique)
-    and each row is compared with its group's representative; should a hash ever collide,
-    the exact row-wise unique is used instead."""
-    good = np.bitwise_count(cov.pos & ~cov.bad).sum(1) > 0
-    order = np.lexsort((np.arange(space.size), space.length))
-    order = order[good[order]]
-    if not len(order):
-        return order
-    key = np.concatenate([cov.pos[order], cov.bad[order]], axis=1)
-    _, first, inverse = np.unique(row_keys(key), return_index=True, return_inverse=True)
-    if not (key == key[first[inverse.reshape(-1)]]).all():
-        _, first = np.unique(key, axis=0, return_index=True)
-    return np.sort(order[first])

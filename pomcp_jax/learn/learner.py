@@ -2,11 +2,11 @@
 
 One task per head predicate (the paper's independence assumption: each action's rules are
 learned apart), run in `workers` threads. Every candidate of the mode bias takes part:
-candidates with identical coverage collapse to the shortest, then `exact.solve` reduces the
-problem exactly and proves the optimum over the whole space, or reports the best
-hypothesis found with a proven lower bound (its gap) when the time limit stops it. Limits:
-`time_limit` per head (wall clock), `budget` for all heads, or `conflicts` (clingo's
-conflicts per pool: load-independent).
+`exact.prepare` reduces each head's problem exactly (candidates that cannot pay for their
+length, identical coverage, the bound rule, dominance) and `exact.search` proves the optimum
+over the whole space, or reports the best hypothesis found with a proven lower bound (its
+gap) when the time limit stops it. Limits: `time_limit` per head (wall clock), `budget` for
+all heads, or `conflicts` (clingo's conflicts per pool: load-independent).
 """
 
 from __future__ import annotations
