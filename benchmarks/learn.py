@@ -86,8 +86,8 @@ def main() -> int:
     ap.add_argument("--bias")
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--budget", type=float, default=4.0,
-                    help="learn(budget=...) for the multi-worker runs (4, the CLI default)")
+    ap.add_argument("--budget", type=float, default=3.0,
+                    help="learn(budget=...) for the multi-worker runs (3, the CLI default)")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--reference")
     ap.add_argument("--json")

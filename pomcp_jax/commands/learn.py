@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "core-guided, it also proves a lower bound when stopped)")
     parser.add_argument("--time-budget", type=float,
                         help="search seconds for all heads together, shared out as heads start "
-                             "(default 4, so that the whole command takes under 10 s; none "
+                             "(default 3, so that the whole command takes under 10 s; none "
                              "with --conflict-limit, whose results must not depend on load)")
     parser.add_argument("--conflict-limit", type=int,
                         help="clingo conflicts per candidate pool: a load-independent limit "
@@ -109,7 +109,7 @@ def main(args: argparse.Namespace) -> int:
                    args.penalty or None, progress, example_seconds=t1 - t0,
                    workers=args.workers,
                    budget=args.time_budget if args.time_budget is not None else (
-                       None if args.conflict_limit else 4.0),
+                       None if args.conflict_limit else 3.0),
                    conflicts=args.conflict_limit)
     text = result.program()
     compile_rules(text, sig)  # the output must be a rule file the planner accepts
