@@ -96,35 +96,46 @@ def condition_words(space: Space, task: Task, examples: ExampleSet, n: int) -> n
 
 
 def coverage(space: Space, task: Task, examples: ExampleSet, n: int,
-             chunk: int = 4096) -> Coverage:
-    """pos/bad bits of every rule of `space` on every example of `task`."""
+             chunk: int = 512) -> Coverage:
+    """pos/bad bits of every rule of `space` on every example of `task`. Rules go in chunks
+    small enough for the cache ([chunk, n, W] words), written straight into the output."""
     words = condition_words(space, task, examples, n)
     k = len(space.conditions)
     body = np.where(space.body < 0, k, space.body)
     positive = pack(task.inc >= 0)
     negative = ~positive & pack(np.ones(len(task.inc), bool))
-    pos_out, bad_out = [], []
+    pos = np.empty((len(body), words.shape[2]), np.uint64)
+    bad = np.empty_like(pos)
     for start in range(0, len(body), chunk):
         idx = body[start:start + chunk]
-        d = words[idx[:, 0]].copy()  # [C, n, W]
+        end = start + len(idx)
+        d = np.take(words, idx[:, 0], axis=0)  # [C, n, W]
         for j in range(1, idx.shape[1]):
-            d &= words[idx[:, j]]
+            d &= np.take(words, idx[:, j], axis=0)
         if task.entity is None or not space.with_var:
             derived = np.bitwise_or.reduce(d, axis=1)
-            pos_out.append(derived & positive)
-            bad_out.append(derived & negative)
+            np.bitwise_and(derived, positive, out=pos[start:end])
+            np.bitwise_and(derived, negative, out=bad[start:end])
         else:
             rest = np.bitwise_or.reduce(d[:, 1:], axis=1) if n > 1 else np.zeros_like(d[:, 0])
-            pos_out.append(d[:, 0] & positive)
-            bad_out.append(rest | (d[:, 0] & negative))
-    return Coverage(np.concatenate(pos_out), np.concatenate(bad_out), len(task.inc))
+            np.bitwise_and(d[:, 0], positive, out=pos[start:end])
+            np.bitwise_or(rest, d[:, 0] & negative, out=bad[start:end])
+    return Coverage(pos, bad, len(task.inc))
 
 
-def popcount_weight(words: np.ndarray, weight_bits: list[tuple[int, np.ndarray]]) -> np.ndarray:
-    """Weighted popcount of each row of `words` [R, W]: sum over bit-planes of the weights."""
+def popcount_weight(words: np.ndarray, weight_bits: list[tuple[int, np.ndarray]],
+                    chunk: int = 2048) -> np.ndarray:
+    """Weighted popcount of each row of `words` [R, W]: sum over bit-planes of the weights.
+    Rows go in chunks through one buffer: R x W temporaries per plane would cost more in
+    page faults than in arithmetic on large example sets."""
     total = np.zeros(words.shape[0], np.int64)
-    for scale, plane in weight_bits:
-        total += scale * np.bitwise_count(words & plane).sum(1).astype(np.int64)
+    buf = np.empty((min(chunk, words.shape[0]), words.shape[1]), np.uint64)
+    for start in range(0, words.shape[0], chunk):
+        block = words[start:start + chunk]
+        b = buf[: len(block)]
+        for scale, plane in weight_bits:
+            np.bitwise_and(block, plane, out=b)
+            total[start:start + chunk] += scale * np.bitwise_count(b).sum(1, dtype=np.int64)
     return total
 
 

@@ -33,7 +33,7 @@ import dataclasses
 
 import numpy as np
 
-from pomcp_jax.learn.coverage import pack, row_keys, weight_planes
+from pomcp_jax.learn.coverage import pack, popcount_weight, row_keys, weight_planes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,10 +68,7 @@ class Problem:
 
     def weighted(self, words: np.ndarray) -> np.ndarray:
         """int64[R]: the example weight of each row of `words` [R, W]."""
-        total = np.zeros(words.shape[0], np.int64)
-        for scale, plane in weight_planes(self.weight):
-            total += scale * np.bitwise_count(words & plane).sum(1, dtype=np.int64)
-        return total
+        return popcount_weight(words, weight_planes(self.weight))
 
     def cost(self, chosen) -> int:
         """f(H) for H = candidate rows `chosen` (the module docstring's objective)."""
@@ -103,7 +100,7 @@ def problem(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.n
     positive = np.asarray(positive, bool)
     good = pos & ~bad & pack(positive)[None, :]
     ids = np.arange(len(length)) if ids is None else np.asarray(ids)
-    return Problem(good, bad.copy(), positive, np.asarray(weight, np.int64),
+    return Problem(good, bad, positive, np.asarray(weight, np.int64),
                    np.asarray(length, np.int64), ids.astype(np.int64), int(penalty))
 
 
