@@ -97,3 +97,10 @@ def test_merged_examples_keep_every_hypothesis_cost():
     for k in range(3):
         for h in itertools.combinations(range(p.size), k):
             assert merged.cost(h) == p.cost(h)
+
+
+def test_merge_identical_is_exact_when_every_hash_collides(monkeypatch):
+    p = random_problem(11, 1)
+    want = R.merge_identical(p).ids
+    monkeypatch.setattr(R, "row_keys", lambda words: np.zeros(len(words), np.uint64))
+    assert (R.merge_identical(p).ids == want).all()

@@ -98,7 +98,9 @@ def problem(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.n
     """A Problem from coverage words (pos, bad: uint64[R, W] as `coverage.Coverage`):
     good = pos & ~bad on positive examples (a rule's own violation kills its derivation)."""
     positive = np.asarray(positive, bool)
-    good = pos & ~bad & pack(positive)[None, :]
+    good = np.bitwise_not(bad)  # in place from here: R x W temporaries are costly
+    good &= pos
+    good &= pack(positive)[None, :]
     ids = np.arange(len(length)) if ids is None else np.asarray(ids)
     return Problem(good, bad, positive, np.asarray(weight, np.int64),
                    np.asarray(length, np.int64), ids.astype(np.int64), int(penalty))
@@ -116,15 +118,26 @@ def drop_unpaying(p: Problem) -> Problem:
 
 
 def merge_identical(p: Problem) -> Problem:
-    """One candidate (the shortest, then the first) per distinct (good, bad)."""
+    """One candidate (the shortest, then the first) per distinct (good, bad).
+
+    Rows are grouped by a 64-bit hash of each (a sort of R keys, not a row-wise unique of
+    R x 2W words) and every row of a group is checked against the group's first; should a
+    hash ever collide, the exact row-wise unique is used instead."""
     if p.size < 2:
         return p
-    order = np.lexsort((np.arange(p.size), p.length))
-    key = np.concatenate([p.good[order], p.bad[order]], axis=1)
-    _, first, inverse = np.unique(row_keys(key), return_index=True, return_inverse=True)
-    if not (key == key[first[inverse.reshape(-1)]]).all():  # a hash collision: exact path
-        _, first = np.unique(key, axis=0, return_index=True)
-    return p.take(np.sort(order[first]))
+    with np.errstate(over="ignore"):
+        key = row_keys(p.good) * np.uint64(0x9E3779B97F4A7C15) + row_keys(p.bad)
+    order = np.lexsort((np.arange(p.size), p.length, key))
+    sorted_key = key[order]
+    first = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
+    rep = order[np.maximum.accumulate(np.where(first, np.arange(p.size), 0))]
+    rows, reps = order[~first], rep[~first]
+    if ((p.good[rows] == p.good[reps]).all() and (p.bad[rows] == p.bad[reps]).all()):
+        return p.take(np.sort(order[first]))
+    order = np.lexsort((np.arange(p.size), p.length))  # a collision: the exact path
+    _, keep = np.unique(np.concatenate([p.good[order], p.bad[order]], axis=1), axis=0,
+                        return_index=True)
+    return p.take(np.sort(order[keep]))
 
 
 def merge_examples(p: Problem) -> Problem:
