@@ -124,8 +124,9 @@ def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
            conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192
            ) -> Proof:
-    """clingo on the `first_pool` best single rules, then on everything left (at most
-    `max_pool` candidates: grounding grows with R E), until proven or out of time."""
+    """clingo on the `first_pool` best single rules (a third of the time), then on
+    everything left (at most `max_pool` candidates: grounding grows with R E), until proven
+    or out of time."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
@@ -146,6 +147,8 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         good, bad = p.take(pool).unpacked()
         warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
         left = max(deadline - time.perf_counter(), 0.05)
+        if len(pool) < min(prep.left, max_pool):  # keep time for the pool of everything
+            left = max(left / 3, 0.05)
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
                        strategy=strategy, penalty=p.penalty, start=warm,
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
@@ -160,8 +163,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
         # grounding and example merging alone take about a second per 2,500 candidates:
         # a pool that could not even be searched is not started
-        if (not sel.optimal or len(pool) >= k
-                or deadline - time.perf_counter() < 3 * k / 2500):
+        if len(pool) >= k or deadline - time.perf_counter() < 3 * k / 2500:
             break
     outside = int(lb[rest].min()) if rest.any() else cost
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
