@@ -2,7 +2,6 @@
 selection problems, brute force over all 2^R hypotheses agrees with every reduced problem
 and with `exact.solve`, and every bound it reports is at most the true optimum."""
 
-import itertools
 
 import numpy as np
 import pytest
@@ -53,7 +52,6 @@ def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
     best = optimum(p)
     assert optimum(R.drop_unpaying(p)) == best
     assert optimum(R.merge_identical(p)) == best
-    assert optimum(R.merge_examples(p)) == best
     costs = all_costs(p)
     for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
         kept = p.take(B.eliminate(p, incumbent))
@@ -89,14 +87,6 @@ def test_nothing_to_choose_gives_the_empty_hypothesis_proven():
                     np.ones(5), np.full(3, 2), 1)
     proof = X.solve(p)
     assert proof.chosen == () and proof.optimal and proof.cost == 5
-
-
-def test_merged_examples_keep_every_hypothesis_cost():
-    p = random_problem(7, 2)
-    merged = R.merge_examples(p)
-    for k in range(3):
-        for h in itertools.combinations(range(p.size), k):
-            assert merged.cost(h) == p.cost(h)
 
 
 def test_merge_identical_is_exact_when_every_hash_collides(monkeypatch):

@@ -1,20 +1,22 @@
 """The optimum of one head's selection problem over every candidate, with a proof or a gap.
 
 No candidate is left out because of its rank. The exact reductions of `reduce` run first;
-then a known hypothesis (greedy over the best single rules) bounds the rest: every H that
-contains r costs at least len(r) + P * w(bad[r]), so every r whose bound reaches the cost F
-of the known hypothesis is out (`reduce.eliminate`), and so is every r a stronger
-candidate dominates. clingo then solves a *pool* of the best single rules (quick: a better
-known hypothesis, and the proof where little is left), then one of everything left, each
-warm-started from the best hypothesis so far. The optimum is proven when clingo exhausts a pool
-that holds every candidate still left: any cheaper H would have to use a candidate outside.
+then a known hypothesis (greedy + local search over the best single rules) gives a cost F,
+and every candidate whose lower bound over all hypotheses containing it reaches F is out
+(`bounds.eliminate`, to a fixpoint), and so is every candidate that a stronger one
+dominates (where few are left). clingo then solves a *pool* of the best single rules
+(quick: a better known hypothesis, and the proof where little is left), then one of
+everything left, each warm-started from the best hypothesis so far. The optimum is proven
+when clingo exhausts a pool that holds every candidate still left: any cheaper H would have
+to use a candidate outside it.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
     bound = min(F, max(threshold bound, min(pool bound, min over the rest of their bounds)))
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
-optimum when it finished) and the threshold bound is `threshold_bound`. gap = F - bound.
+optimum when it finished), the rest are the candidates left outside the pool and the
+threshold bound is `bounds.threshold_bound`. gap = F - bound.
 """
 
 from __future__ import annotations

@@ -116,7 +116,6 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
                 conflicts: int | None = None) -> HeadResult:
     """The search of a prepared head (`exact.search`), its rules and their coverage."""
     head, with_var, space = job.head, job.with_var, job.space
-    task = examples.tasks[head]
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
     t0, c0 = time.perf_counter(), time.process_time()
     proof = X.search(job.prep, time_limit, strategy, conflicts)
@@ -155,7 +154,6 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
         result = dataclasses.replace(result, weak=cs, weak_respected=ok, weak_total=total,
                                      seconds={**result.seconds,
                                               "weak": time.perf_counter() - t4})
-    assert len(task.weight) == len(w)
     return result
 
 

@@ -17,8 +17,9 @@ many random instances:
 * unpaying: P * w(good[r]) <= len(r): dropping r from any H loses at most w(good[r]) of
   coverage and saves len(r), so an optimal H without r exists;
 * identical: rules with the same (good, bad) keep the shortest;
-* examples: examples with the same columns merge (weights add); a positive example no rule
-  derives is a constant cost, a counterexample no rule violates a constant 0;
+* examples (per clingo pool, `select`): examples with the same columns merge (weights add);
+  a positive example no rule derives is a constant cost, a counterexample no rule violates
+  a constant 0;
 * bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`)
   is >= the cost F of a known hypothesis, no H containing r beats it;
 * dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
@@ -83,7 +84,7 @@ class Problem:
                 + self.penalty * int(w[lost].sum()))
 
     def unpacked(self) -> tuple[np.ndarray, np.ndarray]:
-        """good, bad as bool[R, E] (for the clingo encoding, example merging and tests)."""
+        """good, bad as bool[R, E] (for the clingo encoding and tests)."""
         return unpack(self.good, len(self.weight)), unpack(self.bad, len(self.weight))
 
 
@@ -138,45 +139,6 @@ def merge_identical(p: Problem) -> Problem:
     _, keep = np.unique(np.concatenate([p.good[order], p.bad[order]], axis=1), axis=0,
                         return_index=True)
     return p.take(np.sort(order[keep]))
-
-
-def merge_examples(p: Problem) -> Problem:
-    """Examples with identical columns (kind, good and bad of every candidate) merged, their
-    weights summed; constant examples taken out (see the module docstring).
-
-    Columns are grouped by two random projections (a sort of E pairs instead of a row-wise
-    unique over E x 2R bits) and every column is then checked against its group's first;
-    should two projections ever collide, the exact row-wise unique is used instead."""
-    e = len(p.weight)
-    if not e:
-        return p
-    good, bad = p.unpacked()
-    rng = np.random.default_rng(0x5EED)
-    key = np.zeros((2, e))
-    for rows in (good, bad):
-        for start in range(0, len(rows), 4096):  # chunks bound the float copy's memory
-            chunk = rows[start:start + 4096].astype(np.float32)
-            key += rng.random((2, len(chunk)), np.float32) @ chunk
-    key[0] += 2.0 * len(good) * p.positive
-    _, first, inverse = np.unique(key.T, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    rep = first[inverse]
-    exact = (p.positive == p.positive[rep]).all()
-    exact = exact and (good == good[:, rep]).all() and (bad == bad[:, rep]).all()
-    if not exact:
-        cols = np.concatenate([p.positive[None, :], good, bad], axis=0).T
-        _, first, inverse = np.unique(np.packbits(cols, axis=1), axis=0, return_index=True,
-                                      return_inverse=True)
-        inverse = inverse.reshape(-1)
-    w = np.bincount(inverse, weights=p.weight, minlength=len(first)).astype(np.int64)
-    kind = p.positive[first]
-    never_good = kind & ~good[:, first].any(0)
-    never_bad = ~kind & ~bad[:, first].any(0)
-    kept = first[~never_good & ~never_bad]
-    w_kept = w[~never_good & ~never_bad]
-    return dataclasses.replace(
-        p, good=pack(good[:, kept]), bad=pack(bad[:, kept]), positive=p.positive[kept],
-        weight=w_kept, constant=p.constant + p.penalty * int(w[never_good].sum()))
 
 
 def dominated(p: Problem, anchors: np.ndarray) -> np.ndarray:
