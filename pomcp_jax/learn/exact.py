@@ -123,12 +123,22 @@ def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
     return Prepared(p, rows, order, best, cost, sizes, seconds)
 
 
+def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: int) -> bool:
+    """Whether to start the pool of everything left (k candidates). Under a conflict limit
+    the answer must not depend on the clock (load-independent runs): only small pools.
+    Otherwise: grounding and example merging alone take about a second per 2,500
+    candidates, and a pool that could not even be searched is not started."""
+    if conflicts is not None:
+        return k <= conflict_pool
+    return deadline - time.perf_counter() >= 3 * k / 2500
+
+
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
-           conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192
-           ) -> Proof:
+           conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192,
+           conflict_pool: int = 1024) -> Proof:
     """clingo on the `first_pool` best single rules (a third of the time), then on
-    everything left (at most `max_pool` candidates: grounding grows with R E), until proven
-    or out of time."""
+    everything left (at most `max_pool` candidates: grounding grows with R E; at most
+    `conflict_pool` under a conflict limit), until proven or out of time."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
@@ -149,8 +159,8 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         good, bad = p.take(pool).unpacked()
         warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
         left = max(deadline - time.perf_counter(), 0.05)
-        if len(pool) < min(prep.left, max_pool):  # keep time for the pool of everything
-            left = max(left / 3, 0.05)
+        if len(pool) < min(prep.left, max_pool) and conflicts is None:
+            left = max(left / 3, 0.05)  # keep time for the pool of everything left
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
                        strategy=strategy, penalty=p.penalty, start=warm,
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
@@ -163,9 +173,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         if sel.optimal and not rest.any():
             return finish(cost, len(pool))
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
-        # grounding and example merging alone take about a second per 2,500 candidates:
-        # a pool that could not even be searched is not started
-        if len(pool) >= k or deadline - time.perf_counter() < 3 * k / 2500:
+        if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
             break
     outside = int(lb[rest].min()) if rest.any() else cost
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
