@@ -84,9 +84,11 @@ class Prepared:
         return len(self.rows)
 
 
-def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
+def prepare(p: R.Problem, greedy_pool: int = 1024, anchors: int = 64,
             max_dominance: int = 2048) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
+    The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
+    issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time).
     Dominance by the `anchors` strongest candidates is checked only when at most
     `max_dominance` candidates are left (a proof is then within reach; it costs R W per
     anchor)."""
@@ -105,7 +107,7 @@ def prepare(p: R.Problem, first_pool: int = 256, anchors: int = 64,
     # a known hypothesis: greedy (+ local search) over the best single rules
     t1 = time.perf_counter()
     single = single_costs(p)
-    top = np.argsort(single, kind="stable")[:first_pool]
+    top = np.argsort(single, kind="stable")[:greedy_pool]
     good, bad = p.take(top).unpacked()
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
@@ -184,6 +186,6 @@ def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
           conflicts: int | None = None, first_pool: int = 256, anchors: int = 64) -> Proof:
     """The optimum over all candidates of `p` (see the module docstring)."""
     t0 = time.perf_counter()
-    prep = prepare(p, first_pool, anchors)
+    prep = prepare(p, anchors=anchors)
     left = time_limit - (time.perf_counter() - t0)
     return search(prep, left, strategy, conflicts, first_pool)
