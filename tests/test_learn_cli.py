@@ -19,10 +19,14 @@ def test_trace_then_learn_a_fraction_writes_the_sweep_report(tmp_path):
                       {"select": "above_mean", "fraction": 0.5, "seed": 1, "time_limit": 2},
                       str(out))
     assert cli.main(argv + ["--reference", "rules/battery_paper.lp", "--json",
-                            str(tmp_path / "r.json")]) == 0
+                            str(tmp_path / "r.json"), "--export-ilasp",
+                            str(tmp_path / "ilasp")]) == 0
     report = json.loads((tmp_path / "r.json").read_text())
     for key in ("examples_raw", "uncovered_fraction", "distance_normalized", "seconds"):
         assert key in report
+    for head, h in report["heads"].items():
+        assert h["bound"] <= h["cost"] and h["optimal"] == (h["bound"] == h["cost"])
+        assert (tmp_path / "ilasp" / f"{head}.las").read_text().count("#pos(") > 0
     assert report["info"]["fraction"] == 0.5 and out.read_text().startswith("% Rules")
     assert cli.main(["verify", str(out), "--domain", "battery", "--length", "12",
                      "--traces", str(traces), "--random", "20"]) == 0
