@@ -84,11 +84,12 @@ class Prepared:
         return len(self.rows)
 
 
-def prepare(p: R.Problem, greedy_pool: int = 1024, anchors: int = 64,
-            max_dominance: int = 2048) -> Prepared:
+def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
+            anchors: int = 64, max_dominance: int = 2048) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
-    issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time).
+    issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
+    fewer where pool x examples would pass `greedy_cells` (greedy scans bool[pool, E]).
     Dominance by the `anchors` strongest candidates is checked only when at most
     `max_dominance` candidates are left (a proof is then within reach; it costs R W per
     anchor)."""
@@ -107,7 +108,8 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, anchors: int = 64,
     # a known hypothesis: greedy (+ local search) over the best single rules
     t1 = time.perf_counter()
     single = single_costs(p)
-    top = np.argsort(single, kind="stable")[:greedy_pool]
+    pool = max(64, min(greedy_pool, greedy_cells // max(len(p.weight), 1)))
+    top = np.argsort(single, kind="stable")[:pool]
     good, bad = p.take(top).unpacked()
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
