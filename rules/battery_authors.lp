@@ -3,7 +3,8 @@
 % This is the rule file the authors' planner loads: the host grounds it once and sets each
 % context with assign_external, so only the declared groundings of a feature can be true
 % (guess values 0..90 in steps of 10, distances 0..max_dist). Here guess(L,100) or
-% dist_next(9) are simply false, exactly as that host sees them (DESIGN.md, "Semantics").
+% dist_next(9) are simply false, exactly as that host sees them (docs/results.md, "The
+% authors' Battery rules", measures what that changes).
 %
 % Restated with two changes: `dist_station_next` is renamed `dist_next` (this project's
 % feature name), and the `open`/`open_next` externals are dropped, as this domain has no

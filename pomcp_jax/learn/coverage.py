@@ -96,35 +96,46 @@ def condition_words(space: Space, task: Task, examples: ExampleSet, n: int) -> n
 
 
 def coverage(space: Space, task: Task, examples: ExampleSet, n: int,
-             chunk: int = 4096) -> Coverage:
-    """pos/bad bits of every rule of `space` on every example of `task`."""
+             chunk: int = 512) -> Coverage:
+    """pos/bad bits of every rule of `space` on every example of `task`. Rules go in chunks
+    small enough for the cache ([chunk, n, W] words), written straight into the output."""
     words = condition_words(space, task, examples, n)
     k = len(space.conditions)
     body = np.where(space.body < 0, k, space.body)
     positive = pack(task.inc >= 0)
     negative = ~positive & pack(np.ones(len(task.inc), bool))
-    pos_out, bad_out = [], []
+    pos = np.empty((len(body), words.shape[2]), np.uint64)
+    bad = np.empty_like(pos)
     for start in range(0, len(body), chunk):
         idx = body[start:start + chunk]
-        d = words[idx[:, 0]].copy()  # [C, n, W]
+        end = start + len(idx)
+        d = np.take(words, idx[:, 0], axis=0)  # [C, n, W]
         for j in range(1, idx.shape[1]):
-            d &= words[idx[:, j]]
+            d &= np.take(words, idx[:, j], axis=0)
         if task.entity is None or not space.with_var:
             derived = np.bitwise_or.reduce(d, axis=1)
-            pos_out.append(derived & positive)
-            bad_out.append(derived & negative)
+            np.bitwise_and(derived, positive, out=pos[start:end])
+            np.bitwise_and(derived, negative, out=bad[start:end])
         else:
             rest = np.bitwise_or.reduce(d[:, 1:], axis=1) if n > 1 else np.zeros_like(d[:, 0])
-            pos_out.append(d[:, 0] & positive)
-            bad_out.append(rest | (d[:, 0] & negative))
-    return Coverage(np.concatenate(pos_out), np.concatenate(bad_out), len(task.inc))
+            np.bitwise_and(d[:, 0], positive, out=pos[start:end])
+            np.bitwise_or(rest, d[:, 0] & negative, out=bad[start:end])
+    return Coverage(pos, bad, len(task.inc))
 
 
-def popcount_weight(words: np.ndarray, weight_bits: list[tuple[int, np.ndarray]]) -> np.ndarray:
-    """Weighted popcount of each row of `words` [R, W]: sum over bit-planes of the weights."""
+def popcount_weight(words: np.ndarray, weight_bits: list[tuple[int, np.ndarray]],
+                    chunk: int = 2048) -> np.ndarray:
+    """Weighted popcount of each row of `words` [R, W]: sum over bit-planes of the weights.
+    Rows go in chunks through one buffer: R x W temporaries per plane would cost more in
+    page faults than in arithmetic on large example sets."""
     total = np.zeros(words.shape[0], np.int64)
-    for scale, plane in weight_bits:
-        total += scale * np.bitwise_count(words & plane).sum(1).astype(np.int64)
+    buf = np.empty((min(chunk, words.shape[0]), words.shape[1]), np.uint64)
+    for start in range(0, words.shape[0], chunk):
+        block = words[start:start + chunk]
+        b = buf[: len(block)]
+        for scale, plane in weight_bits:
+            np.bitwise_and(block, plane, out=b)
+            total[start:start + chunk] += scale * np.bitwise_count(b).sum(1, dtype=np.int64)
     return total
 
 
@@ -140,27 +151,7 @@ def weight_planes(weight: np.ndarray) -> list[tuple[int, np.ndarray]]:
 
 def row_keys(words: np.ndarray) -> np.ndarray:
     """uint64[R]: a hash of each row of `words` [R, W] (random odd multipliers, wrapping).
-    Only a grouping hint: `collapse` checks every group against its representative."""
+    Only a grouping hint: `reduce.merge_identical` checks every group against its first."""
     mult = np.random.default_rng(0x5EED).integers(1, 2**63, words.shape[1], np.uint64) | 1
     with np.errstate(over="ignore"):
         return (words * mult[None, :]).sum(1, dtype=np.uint64)
-
-
-def collapse(space: Space, cov: Coverage) -> np.ndarray:
-    """Indices of the rules kept: one (the shortest, then first) per distinct coverage,
-    and only rules that cover some example without violating it (others are never in an
-    optimal hypothesis: dropping one uncovers nothing and shortens it).
-
-    Rows are grouped by a 64-bit hash (a 1-D sort instead of numpy's slow row-wise unique)
-    and each row is compared with its group's representative; should a hash ever collide,
-    the exact row-wise unique is used instead."""
-    good = np.bitwise_count(cov.pos & ~cov.bad).sum(1) > 0
-    order = np.lexsort((np.arange(space.size), space.length))
-    order = order[good[order]]
-    if not len(order):
-        return order
-    key = np.concatenate([cov.pos[order], cov.bad[order]], axis=1)
-    _, first, inverse = np.unique(row_keys(key), return_index=True, return_inverse=True)
-    if not (key == key[first[inverse.reshape(-1)]]).all():
-        _, first = np.unique(key, axis=0, return_index=True)
-    return np.sort(order[first])

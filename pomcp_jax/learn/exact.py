@@ -1,0 +1,193 @@
+"""The optimum of one head's selection problem over every candidate, with a proof or a gap.
+
+No candidate is left out because of its rank. The exact reductions of `reduce` run first;
+then a known hypothesis (greedy + local search over the best single rules) gives a cost F,
+and every candidate whose lower bound over all hypotheses containing it reaches F is out
+(`bounds.eliminate`, to a fixpoint), and so is every candidate that a stronger one
+dominates (where few are left). clingo then solves a *pool* of the best single rules
+(quick: a better known hypothesis, and the proof where little is left), then one of
+everything left, each warm-started from the best hypothesis so far. The optimum is proven
+when clingo exhausts a pool that holds every candidate still left: any cheaper H would have
+to use a candidate outside it.
+
+Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
+
+    bound = min(F, max(threshold bound, min(pool bound, min over the rest of their bounds)))
+
+where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
+optimum when it finished), the rest are the candidates left outside the pool and the
+threshold bound is `bounds.threshold_bound`. gap = F - bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from pomcp_jax.learn import bounds as B
+from pomcp_jax.learn import reduce as R
+from pomcp_jax.learn import select as S
+from pomcp_jax.learn.coverage import pack
+
+
+@dataclasses.dataclass(frozen=True)
+class Proof:
+    """The answer for one head.
+
+    chosen: candidate ids (space indices) of the best hypothesis found; cost: its f (in
+    P * uncovered + length units); bound: a proven lower bound on the optimum over the whole
+    candidate space; optimal: bound == cost; sizes: candidates left after each reduction
+    (ordered); pool: candidates clingo was given last; seconds: wall seconds per stage.
+    """
+
+    chosen: tuple[int, ...]
+    cost: int
+    bound: int
+    optimal: bool
+    sizes: dict
+    pool: int
+    seconds: dict
+
+    @property
+    def gap(self) -> int:
+        return self.cost - self.bound
+
+
+def single_costs(p: R.Problem) -> np.ndarray:
+    """int64[R]: f({r}) for every candidate (one rule alone)."""
+    cex = pack(~p.positive)[None, :]
+    wpos = int(p.weight[p.positive].sum())
+    return (p.constant + p.length
+            + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """A head after the reductions and the bound, before the search.
+
+    p: the paying, distinct candidates (rows index p); rows: the rows still left (bound
+    and dominance); order: those rows, best single rule first; best/cost: the known
+    hypothesis (rows of p) and its f."""
+
+    p: R.Problem
+    rows: np.ndarray
+    order: np.ndarray
+    best: tuple[int, ...]
+    cost: int
+    sizes: dict
+    seconds: dict
+
+    @property
+    def left(self) -> int:
+        return len(self.rows)
+
+
+def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
+            anchors: int = 64, max_dominance: int = 2048) -> Prepared:
+    """The exact reductions, a known hypothesis and the bound rule (module docstring).
+    The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
+    issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
+    fewer where pool x examples would pass `greedy_cells` (greedy scans bool[pool, E]).
+    Dominance by the `anchors` strongest candidates is checked only when at most
+    `max_dominance` candidates are left (a proof is then within reach; it costs R W per
+    anchor)."""
+    t0 = time.perf_counter()
+    sizes = {"candidates": p.size}
+    p = R.drop_unpaying(p)
+    sizes["paying"] = p.size
+    p = R.merge_identical(p)
+    sizes["distinct"] = p.size
+    seconds = {"reduce": time.perf_counter() - t0}
+    empty = p.cost(())
+    if not p.size:
+        sizes["left"] = 0
+        return Prepared(p, np.zeros(0, np.int64), np.zeros(0, np.int64), (), empty, sizes,
+                        {**seconds, "bound": 0.0})
+    # a known hypothesis: greedy (+ local search) over the best single rules
+    t1 = time.perf_counter()
+    single = single_costs(p)
+    pool = max(64, min(greedy_pool, greedy_cells // max(len(p.weight), 1)))
+    top = np.argsort(single, kind="stable")[:pool]
+    good, bad = p.take(top).unpacked()
+    start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
+                                            p.length[top], penalty=p.penalty)]
+    best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
+    # the bound rule, then dominance by the strongest candidates (the known rules stay)
+    rows = B.eliminate(p, cost, keep=best)
+    sizes["bounded"] = len(rows)
+    if len(rows) <= max_dominance:  # it only matters where a proof is within reach
+        strong = np.argsort(single[rows], kind="stable")[:anchors]
+        dom = R.dominated(p.take(rows), strong) & ~np.isin(rows, best)
+        rows = rows[~dom]
+    sizes["left"] = len(rows)
+    seconds["bound"] = time.perf_counter() - t1
+    order = rows[np.argsort(single[rows], kind="stable")]
+    return Prepared(p, rows, order, best, cost, sizes, seconds)
+
+
+def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: int) -> bool:
+    """Whether to start the pool of everything left (k candidates). Under a conflict limit
+    the answer must not depend on the clock (load-independent runs): only small pools.
+    Otherwise: grounding and example merging alone take about a second per 2,500
+    candidates, and a pool that could not even be searched is not started."""
+    if conflicts is not None:
+        return k <= conflict_pool
+    return deadline - time.perf_counter() >= 3 * k / 2500
+
+
+def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
+           conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192,
+           conflict_pool: int = 1024) -> Proof:
+    """clingo on the `first_pool` best single rules (a third of the time), then on
+    everything left (at most `max_pool` candidates: grounding grows with R E; at most
+    `conflict_pool` under a conflict limit), until proven or out of time."""
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    p, best, cost = prep.p, prep.best, prep.cost
+
+    def finish(bound: int, pool: int) -> Proof:  # with the best hypothesis at that point
+        return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
+                     bool(bound >= cost), prep.sizes, pool,
+                     {**prep.seconds, "search": time.perf_counter() - t0})
+
+    if not prep.left:
+        return finish(cost, 0)
+    q = p.take(prep.rows)  # the bounds below hold for hypotheses of what is left
+    lb = B.member_bounds(q)
+    position = {int(r): i for i, r in enumerate(prep.rows)}
+    k = first_pool
+    while True:
+        pool = np.sort(prep.order[:k])
+        good, bad = p.take(pool).unpacked()
+        warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
+        left = max(deadline - time.perf_counter(), 0.05)
+        if len(pool) < min(prep.left, max_pool) and conflicts is None:
+            left = max(left / 3, 0.05)  # keep time for the pool of everything left
+        sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
+                       strategy=strategy, penalty=p.penalty, start=warm,
+                       clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
+        found = tuple(sorted(int(pool[i]) for i in sel.chosen))
+        if p.cost(found) < cost:
+            best, cost = found, p.cost(found)
+        # the candidates outside the pool that could still beat the best hypothesis
+        rest = lb < cost
+        rest[[position[int(r)] for r in pool]] = False
+        if sel.optimal and not rest.any():
+            return finish(cost, len(pool))
+        k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
+        if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
+            break
+    outside = int(lb[rest].min()) if rest.any() else cost
+    pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
+    return finish(min(cost, max(B.threshold_bound(q), pooled)), len(pool))
+
+
+def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
+          conflicts: int | None = None, first_pool: int = 256, anchors: int = 64) -> Proof:
+    """The optimum over all candidates of `p` (see the module docstring)."""
+    t0 = time.perf_counter()
+    prep = prepare(p, anchors=anchors)
+    left = time_limit - (time.perf_counter() - t0)
+    return search(prep, left, strategy, conflicts, first_pool)

@@ -1,0 +1,159 @@
+"""Exact reductions of one head's selection problem, on bitsets, before any search.
+
+The problem (ILASP's objective with penalty P): choose a set H of candidate rules minimising
+
+    f(H) = sum of len(r), r in H  +  P * (weight of the examples H does not cover)
+
+where a positive example is covered iff some rule of H derives its inc atom and no rule of
+H violates it (derives an excluded atom), and a counterexample iff no rule violates it.
+With good[r] = the positive examples r derives without violating them and bad[r] = the
+examples r violates, f(H) = sum len + P * w(union bad) + P * w(Pos - union good - union bad):
+only (good, bad, len) of a rule matter.
+
+Every reduction below keeps the optimum value (each comment says why) and the optimum is
+found among what is left; `tests/test_learn_reduce.py` checks this against brute force on
+many random instances:
+
+* unpaying: P * w(good[r]) <= len(r): dropping r from any H loses at most w(good[r]) of
+  coverage and saves len(r), so an optimal H without r exists;
+* identical: rules with the same (good, bad) keep the shortest;
+* examples (per clingo pool, `select`): examples with the same columns merge (weights add);
+  a positive example no rule derives is a constant cost, a counterexample no rule violates
+  a constant 0;
+* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`)
+  is >= the cost F of a known hypothesis, no H containing r beats it;
+* dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
+  (ties broken by index): swapping r for d in any H is no worse.
+
+Rows are bitsets over examples: uint64[R, W], W = ceil(E / 64) (coverage.pack's layout).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pomcp_jax.learn.coverage import pack, popcount_weight, row_keys, weight_planes
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """One head's selection problem (R candidates, E examples, W = ceil(E / 64) words).
+
+    Attributes:
+      good: uint64[R, W] positive examples the rule derives and does not violate.
+      bad: uint64[R, W] examples it violates (derives an excluded atom of).
+      positive: bool[E]; weight: int64[E]; length: int64[R]; penalty: P (>= 1).
+      ids: int64[R] the candidates' indices in the space they came from.
+      constant: cost of examples already taken out (paid whatever H is).
+    """
+
+    good: np.ndarray
+    bad: np.ndarray
+    positive: np.ndarray
+    weight: np.ndarray
+    length: np.ndarray
+    ids: np.ndarray
+    penalty: int
+    constant: int = 0
+
+    @property
+    def size(self) -> int:
+        return int(self.length.shape[0])
+
+    def take(self, rows: np.ndarray) -> Problem:
+        """The problem restricted to candidates `rows` (indices or bool[R])."""
+        return dataclasses.replace(self, good=self.good[rows], bad=self.bad[rows],
+                                   length=self.length[rows], ids=self.ids[rows])
+
+    def weighted(self, words: np.ndarray) -> np.ndarray:
+        """int64[R]: the example weight of each row of `words` [R, W]."""
+        return popcount_weight(words, weight_planes(self.weight))
+
+    def cost(self, chosen) -> int:
+        """f(H) for H = candidate rows `chosen` (the module docstring's objective)."""
+        chosen = list(chosen)
+        w = self.weight
+        if not chosen:
+            return self.constant + self.penalty * int(w[self.positive].sum())
+        good = unpack(np.bitwise_or.reduce(self.good[chosen], axis=0)[None], len(w))[0]
+        bad = unpack(np.bitwise_or.reduce(self.bad[chosen], axis=0)[None], len(w))[0]
+        lost = (self.positive & ~(good & ~bad)) | (~self.positive & bad)
+        return (self.constant + int(self.length[chosen].sum())
+                + self.penalty * int(w[lost].sum()))
+
+    def unpacked(self) -> tuple[np.ndarray, np.ndarray]:
+        """good, bad as bool[R, E] (for the clingo encoding and tests)."""
+        return unpack(self.good, len(self.weight)), unpack(self.bad, len(self.weight))
+
+
+def unpack(words: np.ndarray, e: int) -> np.ndarray:
+    """uint64[R, W] -> bool[R, e] (coverage.pack's bit order)."""
+    bits = np.unpackbits(words.view(np.uint8), axis=1, count=e, bitorder="little")
+    return bits.view(bool)
+
+
+def problem(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
+            length: np.ndarray, penalty: int, ids: np.ndarray | None = None) -> Problem:
+    """A Problem from coverage words (pos, bad: uint64[R, W] as `coverage.Coverage`):
+    good = pos & ~bad on positive examples (a rule's own violation kills its derivation)."""
+    positive = np.asarray(positive, bool)
+    good = np.bitwise_not(bad)  # in place from here: R x W temporaries are costly
+    good &= pos
+    good &= pack(positive)[None, :]
+    ids = np.arange(len(length)) if ids is None else np.asarray(ids)
+    return Problem(good, bad, positive, np.asarray(weight, np.int64),
+                   np.asarray(length, np.int64), ids.astype(np.int64), int(penalty))
+
+
+def from_bool(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight, length,
+              penalty: int) -> Problem:
+    """A Problem from bool[R, E] coverage (tests, small instances)."""
+    return problem(pack(pos), pack(bad), positive, weight, length, penalty)
+
+
+def drop_unpaying(p: Problem) -> Problem:
+    """Candidates with P * w(good) > len only (see the module docstring)."""
+    return p.take(p.penalty * p.weighted(p.good) > p.length)
+
+
+def merge_identical(p: Problem) -> Problem:
+    """One candidate (the shortest, then the first) per distinct (good, bad).
+
+    Rows are grouped by a 64-bit hash of each (a sort of R keys, not a row-wise unique of
+    R x 2W words) and every row of a group is checked against the group's first; should a
+    hash ever collide, the exact row-wise unique is used instead."""
+    if p.size < 2:
+        return p
+    with np.errstate(over="ignore"):
+        key = row_keys(p.good) * np.uint64(0x9E3779B97F4A7C15) + row_keys(p.bad)
+    order = np.lexsort((np.arange(p.size), p.length, key))
+    sorted_key = key[order]
+    first = np.r_[True, sorted_key[1:] != sorted_key[:-1]]
+    rep = order[np.maximum.accumulate(np.where(first, np.arange(p.size), 0))]
+    rows, reps = order[~first], rep[~first]
+    if ((p.good[rows] == p.good[reps]).all() and (p.bad[rows] == p.bad[reps]).all()):
+        return p.take(np.sort(order[first]))
+    order = np.lexsort((np.arange(p.size), p.length))  # a collision: the exact path
+    _, keep = np.unique(np.concatenate([p.good[order], p.bad[order]], axis=1), axis=0,
+                        return_index=True)
+    return p.take(np.sort(order[keep]))
+
+
+def dominated(p: Problem, anchors: np.ndarray) -> np.ndarray:
+    """bool[R]: candidates dominated by one of `anchors` (row indices), ties by index.
+
+    Exact for every pair it checks; only dominators among the anchors are looked for (a
+    full R x R check costs R^2 W): the caller passes the strongest candidates."""
+    out = np.zeros(p.size, bool)
+    rows = np.arange(p.size)
+    for a in np.asarray(anchors):
+        sub = ~np.any(p.good & ~p.good[a], axis=1)  # good[r] <= good[a]
+        sub &= ~np.any(p.bad[a] & ~p.bad, axis=1)  # bad[a] <= bad[r]
+        sub &= p.length[a] <= p.length
+        # equal rows dominate each other: only the later one is dropped
+        same = sub & (p.length == p.length[a]) & ~np.any(p.good ^ p.good[a], axis=1) \
+            & ~np.any(p.bad ^ p.bad[a], axis=1)
+        out |= sub & (rows != a) & (~same | (rows > a))
+    return out
