@@ -20,6 +20,7 @@ import platform
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import jax
@@ -132,16 +133,26 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
             pool = worker_pool(workers)
             futures = {pool.submit(task, start, size): (start, size)
                        for start, size in zip(starts, chunks)}
-            for future in as_completed(futures):
-                start, size = futures[future]
-                parts[start] = future.result()
-                bar.update(size)
+            try:
+                for future in as_completed(futures):
+                    start, size = futures[future]
+                    parts[start] = future.result()
+                    bar.update(size)
+            except BrokenProcessPool:
+                worker_pool.cache_clear()  # a dead pool must not serve the next call
+                raise RuntimeError(_WORKERS_DIED) from None
     ordered = [parts[s] for s in starts]
     results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
     compile_s = max(p[1] for p in ordered)
     run_s = max(p[3] for p in ordered) - min(p[2] for p in ordered)
     return Evaluation(domain=domain, config=config, seed=seed, results=results,
                       compile_s=compile_s, run_s=run_s, workers=workers)
+
+
+_WORKERS_DIED = (
+    "pomcp-jax: the worker processes died before their episodes were done. Spawned workers "
+    "re-import the main script: if it plans at import time, put the planning code under "
+    "`if __name__ == \"__main__\":`, or pass workers=1")
 
 
 def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:

@@ -344,6 +344,10 @@ def test_api_workers_without_main_guard_says_how_to_fix_it(tmp_path):
                           timeout=300, capture_output=True, text=True)
     assert done.returncode != 0
     assert 'put the planning code under `if __name__ == "__main__":`' in done.stderr
+    # the parent ends on the same advice, not on concurrent.futures' BrokenProcessPool
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError: pomcp-jax: the worker processes died"), last
+    assert '`if __name__ == "__main__":`' in last
 
 
 def test_planner_config_api_refuses_nan_and_inf():
