@@ -62,14 +62,10 @@ def variant(domain, sims: int, name: str) -> PlannerConfig:
 
 
 def descent_length(tree) -> float:
-    """Tree edges per simulation: sum over nodes of N(h) * depth(h), over the root's N(h)."""
-    children = np.asarray(tree.children)
-    depth = np.zeros(children.shape[0], np.int64)
-    for node in range(int(tree.num_nodes)):  # a child's index is above its parent's
-        kids = children[node][children[node] >= 0]
-        depth[kids] = depth[node] + 1
+    """Tree edges per simulation. A simulation takes one edge out of every node on its path
+    (`node_visits` counts those), the root's included: sum of N(h) over N(root)."""
     visits = np.asarray(tree.node_visits)
-    return float((visits * depth).sum() / visits[0])
+    return float(visits.sum() / visits[0])
 
 
 def clingo_us_per_call(domain, calls: int = 2000) -> float:
