@@ -14,7 +14,7 @@ import os
 import pkgutil
 import sys
 
-from pomcp_jax import commands
+from pomcp_jax import __version__, commands
 from pomcp_jax.commands._common import check_args
 
 
@@ -30,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="pomcp-jax",
         description="Batch POMCP in JAX with ASP rules learned from its own traces.",
     )
+    parser.add_argument("--version", action="version", version=f"pomcp-jax {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
     for name in (n for n in names if not n.startswith("_")):

@@ -64,7 +64,11 @@ def test_battery_rules_suggest_advance_when_the_station_is_near():
     guess = np.full(11, 0)
     guess[0] = 100
     ctx = {"guess": guess, "dist_next": np.array(3), "at_station": np.array(True)}
-    # guess(0,100): L=0 satisfies the existential bodies of check and recharge (see file)
+    # a level known for sure (0 here) matches no guess literal: values are capped at 90,
+    # the space the rules were learned on (see the file), so only advance holds
+    assert _suggested(rules, ctx) == {1}
+    ctx["guess"] = np.array([100, 90, 70, 50, 30, 10, 0, 0, 0, 0, 0])
+    # uncertain: guess(1..4, 90..30) satisfies check (V >= 20, L <= 4) and recharge
     assert _suggested(rules, ctx) == {0, 1, 2}
     ctx["dist_next"] = np.array(5)
     ctx["at_station"] = np.array(False)

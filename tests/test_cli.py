@@ -29,6 +29,15 @@ def test_every_command_has_help(command, capsys):
     assert "usage: pomcp-jax " + command in capsys.readouterr().out
 
 
+def test_version_prints_the_package_version(capsys):
+    from pomcp_jax import __version__
+
+    with pytest.raises(SystemExit) as done:
+        cli.main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == f"pomcp-jax {__version__}"
+
+
 def test_domains_lists_every_domain(capsys):
     assert cli.main(["domains"]) == 0
     out = capsys.readouterr().out
