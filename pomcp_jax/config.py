@@ -6,6 +6,7 @@ import dataclasses
 import functools
 import math
 import multiprocessing
+import os
 from collections.abc import Callable
 
 import jax
@@ -52,12 +53,14 @@ class RulePrior:
         cache entry) as long as they name the same file.
         """
         return cls._from_file(path, signature, num_actions, engine,
-                              tuple(sorted((consts or {}).items())), verify)
+                              tuple(sorted((consts or {}).items())), verify, _stamp(path))
 
     @classmethod
     @functools.lru_cache(maxsize=64)
     def _from_file(cls, path: str, signature, num_actions: int, engine: str,
-                   consts: tuple[tuple[str, int], ...], verify: bool) -> RulePrior:
+                   consts: tuple[tuple[str, int], ...], verify: bool,
+                   stamp: tuple[int, int] | None = None) -> RulePrior:
+        """`from_file`, memoized on its arguments and the file's `stamp` (see `_stamp`)."""
         from pomcp_jax.asp import check_before_planning, clingo_mask_fn, compile_rules
         from pomcp_jax.asp.verify import SUGGESTS_NOTHING
 
@@ -77,7 +80,8 @@ class RulePrior:
         name = (path if engine == "compiled" else f"clingo:{path}") + "".join(
             f" -c {k}={v}" for k, v in consts)
         # the workers rebuild it from the recipe; this process has verified it already
-        return cls(fn, name=name, recipe=(path, signature, num_actions, engine, consts, False))
+        return cls(fn, name=name,
+                   recipe=(path, signature, num_actions, engine, consts, False, stamp))
 
     def __call__(self, features: Features) -> jax.Array:
         return self.fn(features)
@@ -89,6 +93,19 @@ class RulePrior:
 
     def __repr__(self) -> str:
         return f"RulePrior({self.name})"
+
+
+def _stamp(path: str) -> tuple[int, int] | None:
+    """(mtime in ns, size) of the rule file: a file rewritten in a notebook session is read
+    again instead of served from the memo. None when it cannot be read (the compiler then
+    reports the error)."""
+    from pomcp_jax import shipped
+
+    try:
+        info = os.stat(shipped.find(path))
+    except OSError:
+        return None
+    return info.st_mtime_ns, info.st_size
 
 
 def _refuse_in_worker_bootstrap() -> None:

@@ -139,7 +139,7 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
                     parts[start] = future.result()
                     bar.update(size)
             except BrokenProcessPool:
-                worker_pool.cache_clear()  # a dead pool must not serve the next call
+                _drop_pools()  # a dead pool must not serve the next call
                 raise RuntimeError(_WORKERS_DIED) from None
     ordered = [parts[s] for s in starts]
     results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
@@ -195,20 +195,34 @@ def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
     return jax.tree_util.tree_map(lambda x: x[:size], out), compile_s, t0, t1
 
 
-@functools.lru_cache(maxsize=1)
 def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool kept for the life of the program.
+    """A process pool of `workers` processes, kept for the life of the program.
 
     Starting a worker (a fresh interpreter importing JAX) costs seconds, and each worker keeps
     its compiled executables, so a sweep or a comparison pays both once per worker rather
-    than once per call. Spawned, not forked: JAX's threads do not survive a fork.
+    than once per call. Spawned, not forked: JAX's threads do not survive a fork. One pool
+    lives at a time: asking for another size shuts the current one down first, so its
+    processes do not linger beside the new ones.
     """
-    context = multiprocessing.get_context("spawn")
-    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
-                               initargs=(context.Value("i", 0), cores, os.getpid()))
-    atexit.register(pool.shutdown, cancel_futures=True)
+    pool = _POOLS.get(workers)
+    if pool is None:
+        _drop_pools()
+        context = multiprocessing.get_context("spawn")
+        cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
+                                   initargs=(context.Value("i", 0), cores, os.getpid()))
+        atexit.register(pool.shutdown, cancel_futures=True)
+        _POOLS[workers] = pool
     return pool
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}  # the live pool, by size (see `worker_pool`)
+
+
+def _drop_pools() -> None:
+    for pool in _POOLS.values():
+        pool.shutdown(wait=False, cancel_futures=True)
+    _POOLS.clear()
 
 
 def _start_worker(started, cores: list[int], parent: int) -> None:

@@ -496,6 +496,17 @@ def test_worker_processes_give_the_episodes_of_one_process_each_on_one_core():
         assert all(len(c) == 1 for c in cores)
 
 
+def test_a_pool_of_another_size_replaces_the_live_one():
+    first = worker_pool(1)
+    pid = first.submit(os.getpid).result()
+    second = worker_pool(2)
+    assert second is not first and worker_pool(2) is second
+    deadline = time.monotonic() + 15
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(pid)  # the old pool's worker was shut down, not left running
+
+
 def _alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as stat:  # a zombie waiting to be reaped is gone too
