@@ -20,8 +20,7 @@ import textwrap
 
 import numpy as np
 
-from pomcp_jax.config import PRIOR_FORM_DEFAULTS
-from pomcp_jax.sweep import PRIOR_KEYS, parse_number, read_results
+from pomcp_jax.sweep import PRIOR_KEYS, ignored_prior_settings, parse_number, read_results
 
 Z95 = 1.959963984540054
 X_CANDIDATES = ("sims", "particles", "size", "length", "rocks", "fraction", "prior_value",
@@ -135,16 +134,9 @@ def varying(rows: list[dict]) -> list[str]:
 
 
 def _applies(row: dict, setting: str) -> bool:
-    """Whether `setting` means anything for `row`: the prior's settings do not for knowledge
-    without a tree prior, nor the prior value for forms other than visits (the sweep leaves
-    them empty there)."""
-    if setting not in PRIOR_KEYS:
-        return True
-    if row.get("knowledge") in ("pure", "legal"):
-        return False
-    knowledge = row.get("knowledge", "").partition(":")[0]
-    form = row.get("prior_form") or PRIOR_FORM_DEFAULTS.get(knowledge, "visits")
-    return setting != "prior_value" or form == "visits"
+    """Whether `setting` means anything for `row` (see `sweep.ignored_prior_settings`)."""
+    return setting not in ignored_prior_settings(row.get("knowledge", ""),
+                                                 row.get("prior_form") or None)
 
 
 def choose_x(rows: list[dict], meta: dict) -> str:

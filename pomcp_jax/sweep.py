@@ -195,10 +195,7 @@ class Sweep:
             s["knowledge"] = "rules:" + rules
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
-        if knowledge in ("pure", "legal"):
-            s.update(dict.fromkeys(PRIOR_KEYS))
-        elif (s["prior_form"] or PRIOR_FORM_DEFAULTS[knowledge.partition(":")[0]]) != "visits":
-            s["prior_value"] = None
+        s.update(dict.fromkeys(ignored_prior_settings(knowledge, s["prior_form"])))
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})
 
@@ -233,6 +230,17 @@ class Cell:
         shown = {k: v for k, v in self.settings.items()
                  if v is not None and k not in ("domain", "rules_id", "traces")}
         return " ".join(f"{k}={v}" for k, v in shown.items())
+
+
+def ignored_prior_settings(knowledge: str, prior_form: str | None) -> tuple[str, ...]:
+    """The prior settings a cell of `knowledge` (e.g. "legal", "rules:paper") does not use:
+    all of them without a tree prior, the prior value under forms other than visits. A
+    sweep leaves them empty, so points that differ only there are one cell."""
+    base = knowledge.partition(":")[0]
+    if base in ("pure", "legal"):
+        return PRIOR_KEYS
+    form = prior_form or PRIOR_FORM_DEFAULTS.get(base, "visits")
+    return () if form == "visits" else ("prior_value",)
 
 
 def normalized(settings: dict) -> dict:
