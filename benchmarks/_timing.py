@@ -18,7 +18,7 @@ def pin_to_one_core(enabled: bool = True) -> str:
     """Pins this process to one core, as `evaluate`'s worker processes are, before JAX starts.
 
     Unpinned, XLA spreads a search's loop bodies over every core of the machine, which costs
-    more than it gains (see pomcp_jax.evaluate._pin_worker); pinned, a figure is per core.
+    more than it gains (see pomcp_jax.workers._pin_worker); pinned, a figure is per core.
     Returns a description for the benchmark's header.
     """
     if not enabled or not hasattr(os, "sched_setaffinity"):

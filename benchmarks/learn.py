@@ -24,17 +24,12 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 def run(traces_path: str, bias_path: str | None, time_limit: float, workers: int,
         reference: str | None, budget: float | None = None) -> dict:
-    import domains
     from pomcp_jax.learn import build_examples, distance, learn, load_bias
-    from pomcp_jax.traces import load_traces
+    from pomcp_jax.traces import domain_of, load_traces
 
     t0, c0 = time.perf_counter(), time.process_time()
     traces = load_traces(traces_path)
-    params = {k: v for k, v in traces.meta["domain_params"].items() if v is not None}
-    if "num_rocks" in params:
-        params["rocks"] = params.pop("num_rocks")
-    params = {k: v for k, v in params.items() if k in domains.DOMAINS[traces.domain][2]}
-    sig = domains.make(traces.domain, **params).signature
+    sig = domain_of(traces).signature
     examples = build_examples(traces, sig)
     t1, c1 = time.perf_counter(), time.process_time()
     bias = load_bias(bias_path or os.path.join("rules", f"{traces.domain}.bias"), sig)

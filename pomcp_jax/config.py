@@ -22,6 +22,8 @@ ROLLOUT_KNOWLEDGE = ("pure", "legal", "preferred")
 # and repeat checks on RockSample, PUCT never fell below legal knowledge); for preferred
 # knowledge the classic code's pseudo-visits, whose published figures it reproduces.
 PRIOR_FORM_DEFAULTS = {"rules": "puct", "preferred": "visits"}
+# Simulations per real step unless told otherwise: the planner's, the CLI's and a sweep's.
+DEFAULT_SIMS = 4096
 
 RuleFn = Callable[[Features], jax.Array]  # features -> bool[A]
 
@@ -147,7 +149,7 @@ class PlannerConfig:
       record_features: keep the root features of every real step in the episode record.
     """
 
-    num_simulations: int = 4096
+    num_simulations: int = DEFAULT_SIMS
     num_particles: int | None = None
     tree_knowledge: str = "legal"
     rollout_knowledge: str = "legal"

@@ -1,6 +1,7 @@
 """Evaluate a planner on many episodes: chunked batched runs, timings, summary statistics.
 
-Used by `pomcp-jax run`, `trace`, `sweep` and `pipeline`. Compilation is timed apart from
+Used by `pomcp-jax run`, `trace`, `sweep` and `pipeline`; the worker processes that spread
+the chunks over the cores live in `pomcp_jax.workers`. Compilation is timed apart from
 running (the first chunk's executable is built ahead with `.lower().compile()`), and the
 episodes are cut into chunks of at most `batch`, padded to `batch` with slots that play
 nothing, so that one executable serves them all and a progress bar can move. Episode i is
@@ -9,17 +10,13 @@ the same whatever the chunking (see `episode.episode_key`).
 
 from __future__ import annotations
 
-import atexit
 import dataclasses
 import functools
 import itertools
 import math
-import multiprocessing
-import os
 import platform
-import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -27,11 +24,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from pomcp_jax import rng
+from pomcp_jax import rng, stats
+from pomcp_jax import workers as workers_
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain
 from pomcp_jax.episode import EpisodeResult, episode_runner, sample_instances
 from pomcp_jax.progress import Progress
+from pomcp_jax.workers import default_workers, worker_pool
+
+__all__ = ["Evaluation", "chunk_sizes", "compiled_episodes", "default_workers", "evaluate",
+           "versions", "worker_pool"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,8 +62,8 @@ class Evaluation:
             "sims": self.config.num_simulations,
             "particles": self.config.num_particles,
             "seed": self.seed,
-            **_stats("discounted_return", disc),
-            **_stats("undiscounted_return", undisc),
+            **stats.summary("discounted_return", disc),
+            **stats.summary("undiscounted_return", undisc),
             "steps_mean": float(r.steps.mean()),
             "steps_total": steps,
             "discounted_returns": [round(float(x), 6) for x in disc],
@@ -74,13 +76,6 @@ class Evaluation:
             "config": self.config.describe(),
             "versions": versions(),
         }
-
-
-def _stats(name: str, x: np.ndarray) -> dict[str, float]:
-    n = x.shape[0]
-    std = float(x.std(ddof=1)) if n > 1 else 0.0
-    return {f"{name}_mean": float(x.mean()), f"{name}_std": std,
-            f"{name}_stderr": std / math.sqrt(n) if n else float("nan")}
 
 
 def versions() -> dict[str, str]:
@@ -130,7 +125,7 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
                 parts[start] = task(start, size)
                 bar.update(size)
         else:
-            pool = worker_pool(workers)
+            pool = workers_.worker_pool(workers)
             futures = {pool.submit(task, start, size): (start, size)
                        for start, size in zip(starts, chunks)}
             try:
@@ -139,20 +134,14 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
                     parts[start] = future.result()
                     bar.update(size)
             except BrokenProcessPool:
-                _drop_pools()  # a dead pool must not serve the next call
-                raise RuntimeError(_WORKERS_DIED) from None
+                workers_.drop_pools()  # a dead pool must not serve the next call
+                raise RuntimeError(workers_.WORKERS_DIED) from None
     ordered = [parts[s] for s in starts]
     results = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs), *(p[0] for p in ordered))
     compile_s = max(p[1] for p in ordered)
     run_s = max(p[3] for p in ordered) - min(p[2] for p in ordered)
     return Evaluation(domain=domain, config=config, seed=seed, results=results,
                       compile_s=compile_s, run_s=run_s, workers=workers)
-
-
-_WORKERS_DIED = (
-    "pomcp-jax: the worker processes died before their episodes were done. Spawned workers "
-    "re-import the main script: if it plans at import time, put the planning code under "
-    "`if __name__ == \"__main__\":`, or pass workers=1")
 
 
 def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:
@@ -171,7 +160,17 @@ def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:
     return sizes
 
 
-_COMPILED: dict = {}
+@functools.lru_cache(maxsize=32)  # the bound of episode_runner's cache
+def compiled_episodes(domain: Domain, config: PlannerConfig, batch: int):
+    """`episode_runner(domain, config)` compiled for `batch` episodes, and the seconds that
+    took: compiled ahead (`.lower().compile()`) so that `evaluate` times compiling apart
+    from running. Lowering reads only the arguments' shapes, so a dummy chunk serves."""
+    key = rng.key(0)
+    indices = jnp.zeros(batch, jnp.int32)
+    t0 = time.perf_counter()
+    executable = episode_runner(domain, config).lower(
+        key, indices, sample_instances(domain, key, indices)).compile()
+    return executable, time.perf_counter() - t0
 
 
 def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
@@ -183,86 +182,11 @@ def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
     slots = np.arange(batch)
     indices = jnp.asarray(np.where(slots < size, first_episode + start + slots, -1), jnp.int32)
     args = (key, indices, sample_instances(domain, key, indices))
-    compile_s = 0.0
-    cache_key = (domain, config, batch)
-    if cache_key not in _COMPILED:
-        t0 = time.perf_counter()
-        _COMPILED[cache_key] = episode_runner(domain, config).lower(*args).compile()
-        compile_s = time.perf_counter() - t0
+    misses = compiled_episodes.cache_info().misses
+    executable, compile_s = compiled_episodes(domain, config, batch)
+    if compiled_episodes.cache_info().misses == misses:
+        compile_s = 0.0  # compiled by an earlier chunk or call
     t0 = time.time()
-    out = jax.device_get(_COMPILED[cache_key](*args))
+    out = jax.device_get(executable(*args))
     t1 = time.time()
     return jax.tree_util.tree_map(lambda x: x[:size], out), compile_s, t0, t1
-
-
-def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool of `workers` processes, kept for the life of the program.
-
-    Starting a worker (a fresh interpreter importing JAX) costs seconds, and each worker keeps
-    its compiled executables, so a sweep or a comparison pays both once per worker rather
-    than once per call. Spawned, not forked: JAX's threads do not survive a fork. One pool
-    lives at a time: asking for another size shuts the current one down first, so its
-    processes do not linger beside the new ones.
-    """
-    pool = _POOLS.get(workers)
-    if pool is None:
-        _drop_pools()
-        context = multiprocessing.get_context("spawn")
-        cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
-                                   initargs=(context.Value("i", 0), cores, os.getpid()))
-        atexit.register(pool.shutdown, cancel_futures=True)
-        _POOLS[workers] = pool
-    return pool
-
-
-_POOLS: dict[int, ProcessPoolExecutor] = {}  # the live pool, by size (see `worker_pool`)
-
-
-def _drop_pools() -> None:
-    for pool in _POOLS.values():
-        pool.shutdown(wait=False, cancel_futures=True)
-    _POOLS.clear()
-
-
-def _start_worker(started, cores: list[int], parent: int) -> None:
-    """Runs in each new worker before it starts XLA: ties it to its parent, then pins it."""
-    _exit_with_parent(parent)
-    _pin_worker(started, cores)
-
-
-def _exit_with_parent(parent: int) -> None:
-    """Ends this worker when the process `parent` is gone.
-
-    A run or sweep killed by a signal runs no exit handler, and its workers would finish
-    their chunk of episodes (minutes at 2^15 simulations) on cores the rerun needs; a watch
-    thread notices the new parent id within a second.
-    """
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
-
-
-def _pin_worker(started, cores: list[int]) -> None:
-    """Pins the i-th worker to core i (round robin), before it starts XLA.
-
-    XLA sizes its CPU thread pool from the process's cores and runs independent kernels on
-    it; for a search loop run kernel by kernel the hand-offs cost more than they gained (one
-    search, 80k simulations/s pinned vs 61k unpinned, measured before whole loops became
-    single kernels: `pomcp_jax/xla_flags.py`). Pinned, workers never compete for a core.
-    """
-    with started.get_lock():
-        index = started.value
-        started.value += 1
-    if cores:
-        os.sched_setaffinity(0, {cores[index % len(cores)]})
-
-
-def default_workers() -> int:
-    """One worker process per core on CPU; one process on accelerators."""
-    if jax.default_backend() != "cpu":
-        return 1
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1

@@ -20,9 +20,9 @@ import textwrap
 
 import numpy as np
 
+from pomcp_jax.stats import ci95_half_width, mean_ci95, sample_std
 from pomcp_jax.sweep import PRIOR_KEYS, ignored_prior_settings, parse_number, read_results
 
-Z95 = 1.959963984540054
 X_CANDIDATES = ("sims", "particles", "size", "length", "rocks", "fraction", "prior_value",
                 "prior_count", "exploration", "half_efficiency")
 LOG2_AXES = ("sims", "particles")
@@ -156,15 +156,10 @@ def _series_key(row: dict, x: str, splits: list[str]) -> str:
     return ", ".join(parts) or "all"
 
 
-def ci95_half_width(std: float, n: int) -> float:
-    """Half the width of the normal-approximation 95 % CI of a mean; NaN for n < 2."""
-    return Z95 * std / math.sqrt(n) if n > 1 else float("nan")
-
-
 def _summarise(x: float, samples: np.ndarray, ci: bool, scale: float = 1.0) -> Point:
     n = samples.shape[0]
     mean = float(samples.mean()) * scale
-    std = float(samples.std(ddof=1)) * abs(scale) if n > 1 else 0.0
+    std = sample_std(samples) * abs(scale)
     half = ci95_half_width(std, n) if ci else std
     return Point(x=x, center=mean, low=mean - half, high=mean + half, n=n, std=std)
 
@@ -265,9 +260,8 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
             half = ci95_half_width(p.std, p.n)
             diff = ""
             if (series.label, p.x) in pairs:
-                d = pairs[(series.label, p.x)][0]
-                dh = ci95_half_width(d.std(ddof=1) if d.size > 1 else 0.0, d.size)
-                diff = f"{d.mean():+.2f} ({d.mean() - dh:+.2f}, {d.mean() + dh:+.2f})"
+                mean, low, high = mean_ci95(pairs[(series.label, p.x)][0])
+                diff = f"{mean:+.2f} ({low:+.2f}, {high:+.2f})"
             lines.append(f"| {_fmt_x(p.x)} | {series.label} | {p.n} | {p.center:.2f} ± "
                          f"{p.std:.2f} | ({p.center - half:.2f}, {p.center + half:.2f}) | "
                          f"{diff} | {at_limit.get((series.label, p.x), '')} |")

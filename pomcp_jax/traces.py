@@ -129,6 +129,55 @@ def from_evaluation(evaluation, wall_s: float | None = None) -> Traces:
         states={k: np.asarray(v)[live] for k, v in state_fields.items()})
 
 
+@dataclasses.dataclass(frozen=True)
+class Recording:
+    """The outcome of `record`: what the file holds now, and this run's evaluation."""
+
+    traces: Traces
+    evaluation: Any  # pomcp_jax.evaluate.Evaluation
+    wall_s: float
+
+
+def record(domain, config, path: str | os.PathLike, *, seed: int, episodes: int,
+           batch: int | None = None, workers: int = 1, progress: bool = True,
+           append: bool = False) -> Recording:
+    """Plays `episodes` episodes of `domain` with `config` and writes their trace to `path`
+    (atomically; with `append`, after the episodes already there).
+
+    Raises ValueError for a domain without a feature map or, before playing, an existing
+    file `append` cannot extend.
+    """
+    import time
+
+    from pomcp_jax.evaluate import evaluate
+
+    if domain.signature is None:
+        raise ValueError(f"domain {domain.name!r} has no feature map: nothing to trace")
+    if append and os.path.exists(path):
+        load_traces(path)  # fail before playing if the file is unusable
+    config = dataclasses.replace(config, record_features=True)
+    t0 = time.time()
+    evaluation = evaluate(domain, config, seed=seed, episodes=episodes, batch=batch,
+                          workers=workers, progress=progress)
+    wall = time.time() - t0
+    traces = save_traces(from_evaluation(evaluation, wall_s=wall), path, append=append)
+    return Recording(traces=traces, evaluation=evaluation, wall_s=wall)
+
+
+def domain_of(traces: Traces):
+    """The domain a trace file was recorded on, rebuilt from its recorded parameters."""
+    import domains
+
+    recorded = dict(traces.meta["domain_params"])
+    if "num_rocks" in recorded:
+        recorded["rocks"] = recorded.pop("num_rocks")
+    params = {k: v for k, v in recorded.items()
+              if k in domains.option_names(traces.domain) and v is not None}
+    if traces.domain == "rocksample" and params.get("layout"):
+        params = {"layout": params["layout"]}
+    return domains.make(traces.domain, **params)
+
+
 def _state_dict(states: Any) -> dict[str, np.ndarray]:
     if isinstance(states, dict):
         return dict(states)

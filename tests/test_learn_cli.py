@@ -6,7 +6,6 @@ import json
 import pytest
 
 from pomcp_jax import cli
-from pomcp_jax.sweep import learn_argv
 
 
 @pytest.mark.slow
@@ -15,9 +14,8 @@ def test_trace_then_learn_a_fraction_writes_the_sweep_report(tmp_path):
     assert cli.main(["trace", "--domain", "battery", "--length", "12", "--sims", "64",
                      "--episodes", "6", "--workers", "1", "--no-progress", "--out",
                      str(traces)]) == 0
-    argv = learn_argv("battery", {"length": 12}, str(traces),
-                      {"select": "above_mean", "fraction": 0.5, "seed": 1, "time_limit": 2},
-                      str(out))
+    argv = ["learn", "--domain", "battery", "--length", "12", "--traces", str(traces),
+            "--out", str(out), "--fraction", "0.5", "--seed", "1", "--time-limit", "2"]
     assert cli.main(argv + ["--reference", "rules/battery_paper.lp", "--json",
                             str(tmp_path / "r.json"), "--export-ilasp",
                             str(tmp_path / "ilasp")]) == 0

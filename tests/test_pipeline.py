@@ -9,7 +9,10 @@ import pytest
 
 from pomcp_jax import cli
 from pomcp_jax import sweep as sweeps
+from pomcp_jax.asp import verify as asp_verify
+from pomcp_jax.asp.verify import verify_file
 from pomcp_jax.commands import pipeline
+from pomcp_jax.sweep import runner
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -30,8 +33,8 @@ def test_the_embedded_configs_are_valid_paired_sweeps(domain, quick):
     learn = sweep.rules["learned"].recipe["learn"]
     assert learn["select"] == "above_mean"
     # A load-independent limit, so the learned rules are the same on any machine.
-    argv = sweeps.learn_argv(domain, {}, "t.npz", learn, "out.lp")
-    assert argv[argv.index("--conflict-limit") + 1] == "20000"
+    options = sweeps.learn_options(learn)
+    assert options.conflict_limit == 20000 and options.budget is None
 
 
 def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
@@ -44,9 +47,9 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
         open(path, "w").close()
         return path
 
-    def fake_learn(ruleset, context):
+    def fake_learn(ruleset, sweep, workdir, workers):
         calls.append("learn")
-        path = os.path.join(context.workdir, "learned.lp")
+        path = os.path.join(workdir, "learned.lp")
         shutil.copyfile("rules/rocksample_paper.lp", path)
         return path
 
@@ -58,16 +61,17 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
         return {"n": n, "discounted_returns": returns, "undiscounted_returns": returns,
                 "steps": [1] * n, "compile_s": 2.0, "run_s": 3.0, "sims_per_s": 12345.0}
 
-    real_cli = sweeps.cli
+    real_verify = verify_file
 
-    def spy_cli(argv):
-        calls.append(argv[0])
-        return real_cli(argv[:-1] + ["50"]) if argv[0] == "verify" else real_cli(argv)
+    def spy_verify(rules, domain, **options):
+        calls.append("verify")
+        return real_verify(rules, domain, **options)
 
     monkeypatch.setattr(sweeps, "trace_file", fake_trace)
     monkeypatch.setattr(sweeps, "rules_path", fake_learn)
-    monkeypatch.setattr(sweeps, "evaluate_cell", fake_cell)
-    monkeypatch.setattr(sweeps, "cli", spy_cli)
+    monkeypatch.setattr(runner, "evaluate_cell", fake_cell)
+    monkeypatch.setattr(asp_verify, "verify_file", spy_verify)
+    monkeypatch.setattr(pipeline, "VERIFY_CONTEXTS", 50)
     out = tmp_path / "p"
     assert cli.main(["pipeline", "--domain", "rocksample", "--quick", "--out", str(out),
                      "--workers", "1"]) == 0

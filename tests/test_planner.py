@@ -22,7 +22,7 @@ from pomcp_jax.action_selection import best_action
 from pomcp_jax.action_selection import ucb1 as ucb_action
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import episode_runner, run_episode, run_episodes, sample_instances
-from pomcp_jax.evaluate import chunk_sizes, evaluate, worker_pool
+from pomcp_jax.evaluate import chunk_sizes, compiled_episodes, evaluate, worker_pool
 from pomcp_jax.search import search
 from pomcp_jax.tree import (
     UNVISITED,
@@ -449,6 +449,14 @@ def test_chunks_of_any_size_give_the_same_episodes():
     np.testing.assert_array_equal(one.results.actions, four.results.actions)
     np.testing.assert_array_equal(one.results.discounted_return,
                                   four.results.discounted_return)
+
+
+def test_a_second_evaluation_reuses_the_compiled_episodes_of_the_first():
+    config = PlannerConfig(num_simulations=8, max_depth=3)
+    first = evaluate(TIGER, config, seed=0, episodes=2, batch=2, progress=False)
+    again = evaluate(TIGER, config, seed=1, episodes=2, batch=2, progress=False)
+    assert first.compile_s > 0 and again.compile_s == 0.0
+    assert compiled_episodes.cache_info().maxsize == 32  # bounded, as episode_runner's
 
 
 def test_episode_bookkeeping_is_consistent():

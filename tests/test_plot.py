@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from pomcp_jax import cli, plot
+from pomcp_jax import cli, plot, stats
 from pomcp_jax import sweep as sweeps
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -66,7 +66,7 @@ def test_points_pool_the_seeds_and_error_bars_are_std_or_ci(tmp_path):
     assert p.n == 10 and p.center == pytest.approx(samples.mean())
     assert p.high - p.center == pytest.approx(samples.std(ddof=1))
     (c,) = plot.return_series(rows, "sims", ci=True)[0].points[:1]
-    assert c.high - c.center == pytest.approx(plot.Z95 * samples.std(ddof=1) / np.sqrt(10))
+    assert c.high - c.center == pytest.approx(stats.Z95 * samples.std(ddof=1) / np.sqrt(10))
 
 
 def test_growth_uses_paired_differences(tmp_path):

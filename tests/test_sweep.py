@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pomcp_jax import cli
+from pomcp_jax import cli, traces
 from pomcp_jax import sweep as sweeps
 
 CONFIG = """
@@ -271,12 +271,11 @@ def test_every_experiment_config_and_its_quick_preset_load(config):
 def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkeypatch):
     made = []
 
-    def fake_cli(argv):  # stands in for `pomcp-jax trace`: writes its --out file
-        made.append(argv[0])
-        Path(argv[argv.index("--out") + 1]).write_text("traces")
-        return ""
+    def fake_record(domain, config, path, **options):  # stands in for the trace writer
+        made.append("trace")
+        Path(path).write_text("traces")
 
-    monkeypatch.setattr(sweeps, "cli", fake_cli)
+    monkeypatch.setattr(traces, "record", fake_record)
     recipe = {"domain": "tiger", "options": {}, "sims": 4, "episodes": 2, "seed": 0,
               "knowledge": "legal"}
     first = sweeps.trace_file(recipe, str(tmp_path / "a.work"), 1)
@@ -297,3 +296,37 @@ def test_one_real_cell_end_to_end(tmp_path):
     assert len(returns) == 2
     assert float(row["discounted_return_mean"]) == pytest.approx(sum(returns) / 2, abs=1e-4)
     assert json.loads(row["versions"])["jax"]
+
+
+@pytest.mark.parametrize("name", ["prior_confirm_battery", "prior_confirm_rocksample",
+                                  "prior_forms_battery", "prior_forms_rocksample"])
+def test_the_shipped_results_files_resume_under_their_configs(name):
+    """docs/data holds rows written under these configs: the same columns, fingerprint and
+    cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
+    sweep = sweeps.load(f"experiments/{name}.toml")
+    path = f"docs/data/{name}.csv"
+    results = sweeps.read_results(path)
+    sweeps.check_compatible(path, results, sweep)
+    assert results.header == sweep.columns
+    assert results.cells and results.cells <= {c.id for c in sweep.cells()}
+
+
+def test_learn_tables_become_the_learner_options_of_the_command_line():
+    default = sweeps.learn_options(sweeps.LEARN_DEFAULTS)
+    assert (default.select, default.conflict_limit, default.time_limit) == ("above-mean",
+                                                                           20000, 300.0)
+    assert default.fraction == 1.0 and default.seed == 0 and default.budget is None
+    part = sweeps.learn_options({"select": "below_mean", "fraction": 0.5, "seed": 2,
+                                 "extra": ["--penalty", "0", "--strategy", "bb"]})
+    assert (part.select, part.fraction, part.seed) == ("below-mean", 0.5, 2)
+    assert (part.penalty, part.strategy) == (0, "bb")
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--penalty"], "pairs"), (["--frobnicate", "1"], "unknown option '--frobnicate'"),
+    (["--penalty", "x"], "--penalty takes a int"), (["--strategy", "z"], "--strategy")])
+def test_a_bad_learn_extra_is_refused_when_the_config_loads(tmp_path, extra, message):
+    text = (CONFIG.format(episodes=3).replace("[grid]", f"[learn]\nextra = {extra!r}\n[grid]")
+            .replace("'", '"'))
+    with pytest.raises(ValueError, match=message):
+        sweeps.load(write_config(tmp_path, text))

@@ -14,18 +14,22 @@ from pomcp_jax.asp.compile import CompiledRules, compile_rules
 from pomcp_jax.asp.parse import AspError, Program, parse_file, parse_program, parse_text
 from pomcp_jax.asp.verify import (
     Disagreement,
+    FileCheck,
     VerifyReport,
     check_before_planning,
     clingo_brave,
     clingo_suggested,
     context_facts,
     random_contexts,
+    verify_file,
     verify_rules,
 )
 
 __all__ = [
-    "AspError", "ClingoEngine", "CompiledRules", "Disagreement", "Program", "VerifyReport",
+    "AspError", "ClingoEngine", "CompiledRules", "Disagreement", "FileCheck", "Program",
+    "VerifyReport",
     "check_before_planning", "clingo_brave", "clingo_mask_fn", "clingo_suggested",
     "compile_rules", "context_facts",
-    "parse_file", "parse_program", "parse_text", "random_contexts", "verify_rules",
+    "parse_file", "parse_program", "parse_text", "random_contexts", "verify_file",
+    "verify_rules",
 ]

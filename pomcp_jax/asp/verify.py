@@ -156,6 +156,57 @@ def verify_rules(rules: str | os.PathLike | Program | CompiledRules, signature: 
     return VerifyReport(total, bad, tuple(examples))
 
 
+@dataclasses.dataclass(frozen=True)
+class FileCheck:
+    """The outcome of `verify_file`: the report, and which contexts were checked."""
+
+    rules: str  # the rule file
+    domain: str
+    contexts: str  # e.g. "random contexts: 500 (seed 0)"
+    report: VerifyReport
+
+    @property
+    def ok(self) -> bool:
+        return self.report.ok
+
+    def text(self, action_names: tuple[str, ...] | None = None) -> str:
+        """What `pomcp-jax verify` prints: the file, the contexts, then the report."""
+        return (f"rules: {self.rules}; domain: {self.domain}; {self.contexts}\n"
+                + self.report.text(action_names))
+
+
+def verify_file(rules: str, domain, *, random: int = 1000, seed: int = 0,
+                traces: str | None = None, consts: Consts = None, max_examples: int = 5,
+                on_compiled: Callable[[CompiledRules], None] | None = None,
+                progress: Callable[[int, int], None] | None = None) -> FileCheck:
+    """Checks the rule file `rules` for `domain` against clingo on `random` random contexts
+    (drawn with `seed`) and, with `traces`, on every distinct context of that trace file.
+
+    `on_compiled(compiled)` is called once the file is compiled, `progress(done, total)` as
+    contexts are checked. Raises ValueError for a domain without a feature map or a file
+    outside the supported fragment."""
+    signature = domain.signature
+    if signature is None:
+        raise ValueError(f"domain {domain.name!r} has no feature signature (no rules apply)")
+    if random < 0:
+        raise ValueError("random contexts must be >= 0")
+    compiled = compile_rules(rules, signature, num_actions=domain.num_actions, consts=consts)
+    if on_compiled:
+        on_compiled(compiled)
+    contexts = random_contexts(signature, random, seed)
+    source = f"random contexts: {random} (seed {seed})"
+    if traces is not None:
+        from pomcp_jax.traces import trace_contexts
+
+        traced = trace_contexts(traces, signature, domain.name)
+        contexts = {k: np.concatenate([v, traced[k].astype(v.dtype)])
+                    for k, v in contexts.items()}
+        source += f"; distinct trace contexts: {len(next(iter(traced.values())))}"
+    report = verify_rules(compiled, signature, contexts, max_examples=max_examples,
+                          progress=progress)
+    return FileCheck(rules=rules, domain=domain.name, contexts=source, report=report)
+
+
 SUGGESTS_NOTHING = "the rules suggest no action in any context (no shown action atom is ever " \
     "derived)"
 PREPLAN_CONTEXTS = 300  # random contexts checked before planning (well under a second)

@@ -11,6 +11,7 @@ import sys
 from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.config import (
+    DEFAULT_SIMS,
     ROLLOUT_KNOWLEDGE,
     TREE_KNOWLEDGE,
     PlannerConfig,
@@ -19,28 +20,25 @@ from pomcp_jax.config import (
 
 
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
+    """`--domain` and every domain's options (`domains.DOMAINS`), e.g. `--size`."""
+    import domains
+
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, choices=("rocksample", "battery", "tiger"),
+    g.add_argument("--domain", required=required, choices=tuple(domains.DOMAINS),
                    help="the POMDP")
-    g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
-                   "classic-11x11")
-    g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
-    g.add_argument("--rocks", type=int, help="rocksample: number of rocks M")
-    g.add_argument("--half-efficiency", type=float, help="rocksample: sensor distance H")
-    g.add_argument("--length", type=int, help="battery: path length L")
-    g.add_argument("--guess-rounding", choices=("cumulative", "per-level"),
-                   help="battery: guess(L,V) as floor(P(level >= L)) (cumulative, default) "
-                        "or as the sum of floored per-level percentages (per-level, as the "
-                        "authors' host program computes it)")
+    for name, (_, _, options) in domains.DOMAINS.items():
+        for option, spec in options.items():
+            g.add_argument("--" + option.replace("_", "-"), type=spec.type,
+                           choices=spec.choices, help=f"{name}: {spec.help}")
 
 
 def domain_from_args(args: argparse.Namespace):
     import domains
 
-    known = {name: set(spec[2]) for name, spec in domains.DOMAINS.items()}
-    options = {k: getattr(args, k, None) for k in known[args.domain]}
+    options = {k: getattr(args, k, None) for k in domains.option_names(args.domain)}
     given = {k for k, v in vars(args).items() if v is not None}
-    foreign = set().union(*known.values()) & given - set(options)
+    every = {k for name in domains.DOMAINS for k in domains.option_names(name)}
+    foreign = every & given - set(options)
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
@@ -49,7 +47,8 @@ def domain_from_args(args: argparse.Namespace):
 
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("planner")
-    g.add_argument("--sims", type=int, default=4096, help="simulations per step (4096)")
+    g.add_argument("--sims", type=int, default=DEFAULT_SIMS,
+                   help=f"simulations per step ({DEFAULT_SIMS})")
     g.add_argument("--particles", type=int, help="belief particles (default = --sims)")
     g.add_argument("--tree-knowledge", default="legal", choices=TREE_KNOWLEDGE)
     g.add_argument("--rollout-knowledge", choices=ROLLOUT_KNOWLEDGE,

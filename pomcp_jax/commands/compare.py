@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-import numpy as np
-
 from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_prior_arguments,
@@ -17,7 +15,7 @@ from pomcp_jax.commands._common import (
     rule_prior,
     write_json,
 )
-from pomcp_jax.plot import ci95_half_width
+from pomcp_jax.stats import mean_ci95
 
 HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior "
         "(defaults: paper-12x4, the paper's rules, 1024 simulations, 10 episodes)")
@@ -78,8 +76,7 @@ def format_comparison(runs: dict) -> str:
                      f"{s['sims_per_s']:>10,.0f}")
     (a_name, a), (b_name, b) = list(runs.items())[-2:]
     diff = b.results.discounted_return - a.results.discounted_return
-    half = ci95_half_width(diff.std(ddof=1) if len(diff) > 1 else 0.0, len(diff))
-    lines.append(f"paired difference {b_name} - {a_name}: {np.mean(diff):+.2f} "
-                 f"(95% CI {np.mean(diff) - half:+.2f} .. {np.mean(diff) + half:+.2f},"
-                 f" n={len(diff)})")
+    mean, low, high = mean_ci95(diff)
+    lines.append(f"paired difference {b_name} - {a_name}: {mean:+.2f} "
+                 f"(95% CI {low:+.2f} .. {high:+.2f}, n={len(diff)})")
     return "\n".join(lines)

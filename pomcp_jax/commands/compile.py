@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-from pomcp_jax.commands._common import add_rules_arguments, consts_from_args
-from pomcp_jax.commands.verify import add_domain_arguments, make_signature, warn_if_empty
+from pomcp_jax.commands._common import (
+    add_domain_arguments,
+    add_rules_arguments,
+    consts_from_args,
+    domain_from_args,
+)
+from pomcp_jax.commands.verify import warn_if_empty
 
 HELP = "compile an ASP rule file against a domain and print the array program it became"
 
@@ -17,7 +22,10 @@ def add_arguments(parser) -> None:
 def main(args) -> int:
     from pomcp_jax.asp import compile_rules
 
-    domain, signature = make_signature(args)
+    domain = domain_from_args(args)
+    signature = domain.signature
+    if signature is None:
+        raise ValueError(f"domain {args.domain!r} has no feature signature (no rules apply)")
     compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions,
                              consts=consts_from_args(args))
     warn_if_empty(compiled, args.rules)

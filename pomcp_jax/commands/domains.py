@@ -19,8 +19,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"{name}: actions {d.num_actions} ({', '.join(d.action_names)}), "
               f"observations {d.num_observations}, discount {d.discount}, "
               f"reward range {d.reward_range}, max steps {d.max_steps}")
-        for option, text in options.items():
-            print(f"  --{option.replace('_', '-'):<16} {text}")
+        for option, spec in options.items():
+            print(f"  --{option.replace('_', '-'):<16} {spec.help}")
         if d.signature is not None:
             feats = ", ".join(p.name + (f"({','.join(p.args + ((p.value,) if p.value else ()))})"
                                         if p.arity else "") for p in d.signature.features)

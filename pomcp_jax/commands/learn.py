@@ -13,16 +13,16 @@ compared with the rules learned from all of them:
 
 and each JSON's `uncovered_fraction` (Fig. 4a) and `distance_normalized` (Fig. 4b; per head
 in `distance`) are the points; `pomcp-jax sweep experiments/robustness.toml` runs exactly
-these invocations (`pomcp_jax.sweep.learn_cell`) and plots them.
+the same learning (`pomcp_jax.learn.rule_file`, from `pomcp_jax.sweep.learn_cell`) and plots
+them.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import time
 
 from pomcp_jax.commands._common import add_rules_arguments, check_output
+from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
 
 HELP = ("learn ASP rules (an .lp file) from POMCP traces: ILASP's cost over the whole mode "
         "bias, each head proven optimal or reported with its bound and gap")
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--penalty", type=int, default=1,
                         help="ILASP objective: penalty*uncovered + length (1); 0 = "
                              "lexicographic (coverage first, then length)")
-    parser.add_argument("--strategy", default="usc", choices=("bb", "usc"),
+    parser.add_argument("--strategy", default="usc", choices=STRATEGIES,
                         help="clingo --opt-strategy for the candidate pools (usc: "
                              "core-guided, it also proves a lower bound when stopped)")
     parser.add_argument("--time-budget", type=float,
@@ -65,37 +65,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write each head's examples as an ILASP task DIR/HEAD.las")
 
 
+def options_from_args(args: argparse.Namespace) -> LearnOptions:
+    return LearnOptions(
+        select=args.select, quantile=args.quantile, fraction=args.fraction, seed=args.seed,
+        bias=args.bias, max_body=args.max_body, time_limit=args.time_limit,
+        time_budget=args.time_budget, conflict_limit=args.conflict_limit,
+        strategy=args.strategy, penalty=args.penalty, workers=args.workers)
+
+
 def main(args: argparse.Namespace) -> int:
-    import domains
-    from pomcp_jax.asp import compile_rules, parse_file
     from pomcp_jax.commands._common import consts_from_args, write_json
-    from pomcp_jax.learn.distance import distance
-    from pomcp_jax.learn.examples import build_examples
-    from pomcp_jax.learn.learner import learn
-    from pomcp_jax.learn.space import load_bias
-    from pomcp_jax.traces import load_traces
+    from pomcp_jax.learn.rule_file import learn_rule_file
 
     check_output(args.out, "--out")
-    t0 = time.perf_counter()
-    traces = load_traces(args.traces)
-    if args.domain and args.domain != traces.domain:
-        raise ValueError(f"--domain {args.domain} but {args.traces} holds {traces.domain}")
-    recorded = dict(traces.meta["domain_params"])
-    if "num_rocks" in recorded:
-        recorded["rocks"] = recorded.pop("num_rocks")
-    params = {k: v for k, v in recorded.items()
-              if k in domains.DOMAINS[traces.domain][2] and v is not None}
-    if traces.domain == "rocksample" and params.get("layout"):
-        params = {"layout": params["layout"]}
-    domain = domains.make(traces.domain, **params)
-    sig = domain.signature
-    examples = build_examples(traces, sig, args.select, args.quantile, args.fraction, args.seed)
-    t1 = time.perf_counter()
-    bias_path = args.bias or os.path.join("rules", f"{traces.domain}.bias")
-    bias = load_bias(bias_path, sig, args.max_body)
-    print(f"{args.traces}: {traces.num_episodes} episodes, kept "
-          f"{examples.info['episodes_kept']} ({examples.info['selection']}), "
-          f"{examples.raw_examples} examples, {examples.merged_examples} after merging")
+
+    def examples(data) -> None:
+        e = data.examples
+        print(f"{args.traces}: {data.traces.num_episodes} episodes, kept "
+              f"{e.info['episodes_kept']} ({e.info['selection']}), "
+              f"{e.raw_examples} examples, {e.merged_examples} after merging")
+        if args.export_ilasp:
+            from pomcp_jax.learn.ilasp import export_tasks
+
+            paths = export_tasks(e, data.bias, data.domain.signature, args.export_ilasp)
+            print(f"wrote {len(paths)} ILASP tasks to {args.export_ilasp}")
 
     def progress(h) -> None:
         state = "optimal" if h.optimal else f"bound {h.bound} gap {h.gap}"
@@ -105,40 +98,18 @@ def main(args: argparse.Namespace) -> int:
               f"{h.seconds['space'] + h.seconds['coverage'] + h.seconds['selection']:.2f} s",
               flush=True)
 
-    if args.export_ilasp:
-        from pomcp_jax.learn.ilasp import export_tasks
-
-        paths = export_tasks(examples, bias, sig, args.export_ilasp)
-        print(f"wrote {len(paths)} ILASP tasks to {args.export_ilasp}")
-    result = learn(examples, bias, sig, args.time_limit, args.strategy,
-                   args.penalty or None, progress, example_seconds=t1 - t0,
-                   workers=args.workers,
-                   budget=args.time_budget if args.time_budget is not None else (
-                       None if args.conflict_limit else 3.0),
-                   conflicts=args.conflict_limit)
-    text = result.program()
-    compile_rules(text, sig)  # the output must be a rule file the planner accepts
-    directory = os.path.dirname(args.out)
-    if directory:
-        os.makedirs(directory, exist_ok=True)
-    with open(args.out, "w") as f:
-        f.write(text)
-    report = result.report()
-    report["bias"] = bias_path
-    report["traces"] = args.traces
-    if args.reference:  # parsed here: its errors and constants are the reference's own
-        report["distance"] = distance(text, parse_file(args.reference,
-                                                        consts_from_args(args)))
-        total = sum(d["distance"] for d in report["distance"].values())
-        size = sum(d["reference_size"] for d in report["distance"].values())
-        report["distance_total"] = total
-        report["distance_normalized"] = total / size if size else 0.0
-        print(f"rule distance to {args.reference}: {total} (normalized "
+    learned = learn_rule_file(args.traces, args.out, options_from_args(args),
+                              domain_name=args.domain, reference=args.reference,
+                              consts=consts_from_args(args), on_examples=examples,
+                              progress=progress)
+    report = learned.report
+    if args.reference:
+        print(f"rule distance to {args.reference}: {report['distance_total']} (normalized "
               f"{report['distance_normalized']:.3f}); per head "
               + ", ".join(f"{h} {d['distance']}" for h, d in report["distance"].items()))
-    s = result.seconds
-    print(f"non-covered: {100 * result.uncovered_fraction:.1f} %; stages: " + ", ".join(
-        f"{k} {v:.2f} s" for k, v in s.items()) + f"; wrote {args.out}")
+    s = learned.result.seconds
+    print(f"non-covered: {100 * learned.result.uncovered_fraction:.1f} %; stages: "
+          + ", ".join(f"{k} {v:.2f} s" for k, v in s.items()) + f"; wrote {args.out}")
     if args.json:
         write_json(args.json, report)
     return 0

@@ -2,9 +2,9 @@
 
 Stages, each timed and each leaving its artefact in --out (a rerun reuses what is there):
 
-1. traces   `pomcp-jax trace` of the training planner (legal knowledge)  -> traces in work/
-2. learn    `pomcp-jax learn` on the episodes with return >= the mean      -> learned.lp
-3. verify   `pomcp-jax verify`: compiled mask == clingo on random contexts -> verify.txt
+1. traces   the training planner's traces (legal knowledge), as `trace`  -> traces in work/
+2. learn    rules learned from the episodes with return >= the mean       -> learned.lp
+3. verify   compiled mask == clingo on random contexts, as `verify`        -> verify.txt
 4. evaluate a paired sweep on fresh instances: legal vs learned rules (and the paper's)
                                                                              -> results.csv
 5. report   the table (n, mean ± std, 95 % CI, paired difference) and the figure
@@ -34,6 +34,8 @@ DOMAINS = {
     "battery": {"domain": {"name": "battery", "length": 35},
                 "paper": "rules/battery_paper.lp"},
 }
+VERIFY_CONTEXTS = 500  # random contexts of the verify stage
+
 PRESETS = {  # traces: sims, episodes; evaluation: sims, episodes
     "default": {"traces": {"sims": 2048, "episodes": 40}, "sims": [1024, 4096],
                 "episodes": 10},
@@ -118,6 +120,7 @@ class Stages:
 def main(args: argparse.Namespace) -> int:
     from pomcp_jax import plot
     from pomcp_jax import sweep as sweeps
+    from pomcp_jax.asp.verify import verify_file
     from pomcp_jax.commands._common import check_output, consts_from_args
     from pomcp_jax.evaluate import default_workers
 
@@ -140,14 +143,22 @@ def main(args: argparse.Namespace) -> int:
 
     recipe = sweeps.trace_recipe(sweep.domain, options, learned.recipe["traces"])
     traces = stages.run("traces", sweeps.trace_file, recipe, context.workdir, workers)
-    rules = stages.run("learn", sweeps.rules_path, learned, context)
+    rules = stages.run("learn", sweeps.rules_path, learned, sweep, context.workdir, workers)
     shutil.copyfile(rules, os.path.join(out, "learned.lp"))
-    verify_argv = ["verify", rules, *sweeps.domain_argv(
-        sweep.domain, {k: v for k, v in options.items() if k != "half_efficiency"}),
-        "--random", "500"]
-    report = stages.run("verify", sweeps.cli, verify_argv)
-    with open(os.path.join(out, "verify.txt"), "w") as f:
-        f.write(report)
+    domain = sweeps.domain_of(sweep, options)
+
+    def verify() -> str:
+        check = verify_file(rules, domain, random=VERIFY_CONTEXTS)
+        text = check.text(domain.action_names)
+        with open(os.path.join(out, "verify.txt"), "w") as f:
+            f.write(text + "\n")
+        if not check.ok:
+            raise ValueError(f"{rules}: the compiled mask disagrees with clingo on "
+                             f"{check.report.disagreements} of {check.report.checked} "
+                             f"contexts (see {out}/verify.txt)")
+        return text
+
+    report = stages.run("verify", verify)
     stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers,
                                              not args.no_verify))
     rows, _ = plot.load(results)

@@ -7,7 +7,6 @@ those already in the file (same domain and signature, else an error); the write 
 from __future__ import annotations
 
 import argparse
-import time
 
 from pomcp_jax.commands._common import (
     add_domain_arguments,
@@ -31,29 +30,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from pomcp_jax.evaluate import default_workers, evaluate
-    from pomcp_jax.traces import from_evaluation, load_traces, save_traces
+    from pomcp_jax.evaluate import default_workers
+    from pomcp_jax.traces import record
 
     domain = domain_from_args(args)
-    if domain.signature is None:
-        raise ValueError(f"domain {domain.name!r} has no feature map: nothing to trace")
     check_output(args.out, "--out")
-    if args.append:
-        import os
-
-        if os.path.exists(args.out):
-            load_traces(args.out)  # fail before playing if the file is unusable
     config = config_from_args(args, domain, record_features=True)
-    t0 = time.time()
-    evaluation = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
-                          batch=args.batch, workers=args.workers or default_workers(),
-                          progress=not args.no_progress)
-    wall = time.time() - t0
-    traces = save_traces(from_evaluation(evaluation, wall_s=wall), args.out,
-                         append=args.append)
-    s = evaluation.summary()
+    recording = record(domain, config, args.out, seed=args.seed, episodes=args.episodes,
+                       batch=args.batch, workers=args.workers or default_workers(),
+                       progress=not args.no_progress, append=args.append)
+    traces, s = recording.traces, recording.evaluation.summary()
     print(f"{args.out}: {traces.num_episodes} episodes, {traces.num_steps} steps "
           f"({len(traces.meta['runs'])} run(s)); this run: {s['episodes']} episodes, "
           f"discounted return {s['discounted_return_mean']:.3f} ± "
-          f"{s['discounted_return_std']:.3f}, {wall:.1f} s")
+          f"{s['discounted_return_std']:.3f}, {recording.wall_s:.1f} s")
     return 0

@@ -12,26 +12,8 @@ import time
 HELP = "check that the compiled rule mask equals clingo's brave-optimal actions"
 
 
-def add_domain_arguments(parser) -> None:
-    parser.add_argument("--domain", required=True, help="rocksample | battery")
-    parser.add_argument("--size", type=int, help="RockSample grid size N")
-    parser.add_argument("--rocks", type=int, help="RockSample number of rocks M")
-    parser.add_argument("--layout", help="RockSample named layout (e.g. paper-12x4)")
-    parser.add_argument("--length", type=int, help="Battery path length L")
-
-
-def make_signature(args):
-    import domains
-
-    domain = domains.make(args.domain, size=args.size, rocks=args.rocks, layout=args.layout,
-                          length=args.length)
-    if domain.signature is None:
-        raise ValueError(f"domain {args.domain!r} has no feature signature (no rules apply)")
-    return domain, domain.signature
-
-
 def add_arguments(parser) -> None:
-    from pomcp_jax.commands._common import add_rules_arguments
+    from pomcp_jax.commands._common import add_domain_arguments, add_rules_arguments
 
     parser.add_argument("rules", help="the .lp rule file")
     add_domain_arguments(parser)
@@ -53,35 +35,23 @@ def warn_if_empty(compiled, path: str) -> None:
 
 
 def main(args) -> int:
-    import numpy as np
+    from pomcp_jax.asp import verify_file
+    from pomcp_jax.commands._common import consts_from_args, domain_from_args
 
-    from pomcp_jax.asp import compile_rules, random_contexts, verify_rules
-    from pomcp_jax.commands._common import consts_from_args
-
-    if args.random < 0:
-        raise ValueError("--random must be >= 0")
-    domain, signature = make_signature(args)
+    domain = domain_from_args(args)
     t0 = time.perf_counter()
-    compiled = compile_rules(args.rules, signature, num_actions=domain.num_actions,
-                             consts=consts_from_args(args))
-    warn_if_empty(compiled, args.rules)
-    print(f"verify: compiled {args.rules} in {time.perf_counter() - t0:.1f} s; grounding "
-          "once, then one solve per context", file=sys.stderr, flush=True)
-    contexts = random_contexts(signature, args.random, args.seed)
-    source = f"random contexts: {args.random} (seed {args.seed})"
-    if args.traces is not None:
-        from pomcp_jax.traces import trace_contexts
 
-        traced = trace_contexts(args.traces, signature, args.domain)
-        contexts = {k: np.concatenate([v, traced[k].astype(v.dtype)]) for k, v in
-                    contexts.items()}
-        source += f"; distinct trace contexts: {len(next(iter(traced.values())))}"
+    def compiled(rules) -> None:
+        warn_if_empty(rules, args.rules)
+        print(f"verify: compiled {args.rules} in {time.perf_counter() - t0:.1f} s; grounding "
+              "once, then one solve per context", file=sys.stderr, flush=True)
+
     def progress(done: int, total: int) -> None:
         print(f"verify: {done}/{total} contexts checked ({time.perf_counter() - t0:.1f} s)",
               file=sys.stderr, flush=True)
 
-    report = verify_rules(compiled, signature, contexts, max_examples=args.examples,
-                          progress=progress)
-    print(f"rules: {args.rules}; domain: {args.domain}; {source}")
-    print(report.text(domain.action_names))
-    return 0 if report.ok else 1
+    check = verify_file(args.rules, domain, random=args.random, seed=args.seed,
+                        traces=args.traces, consts=consts_from_args(args),
+                        max_examples=args.examples, on_compiled=compiled, progress=progress)
+    print(check.text(domain.action_names))
+    return 0 if check.ok else 1

@@ -1,0 +1,90 @@
+"""A sweep's traces and learned rules, each made once and reused.
+
+Files are named by the hash of their recipe and written atomically (a temporary file moved
+into place), so a killed sweep leaves no half-written file that a rerun would trust, and a
+file made by one sweep serves every other sweep beside it with the same recipe.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+
+import domains
+from pomcp_jax.sweep.schema import RuleSet, Sweep, digest, find_file, learn_options, trace_recipe
+
+
+def made(workdir: str, kind: str, name: str) -> str | None:
+    """An existing `kind/name` file of this sweep's workdir or of another sweep's beside it.
+
+    Files are named by the hash of their recipe, so another sweep's is the same file: the
+    RockSample study's two sweeps train on the same traces, an hour of simulation.
+    """
+    own = os.path.join(workdir, kind, name)
+    if os.path.exists(own):
+        return own
+    others = glob.glob(os.path.join(glob.escape(os.path.dirname(workdir) or "."), "*.work",
+                                    kind, glob.escape(name)))
+    return min(others, default=None)
+
+
+def _temporary(path: str) -> str:
+    """A name beside `path`, with its extension, that no other process writes."""
+    stem, ext = os.path.splitext(path)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    return f"{stem}.tmp{os.getpid()}{ext}"
+
+
+def _domain(name: str, options: dict):
+    """The domain of a recipe, its options of the types the domain declares (a TOML 5
+    for a float option is 5.0, as on the command line)."""
+    spec = domains.DOMAINS[name][2]
+    return domains.make(name, **{k: spec[k].type(v) for k, v in options.items()
+                                 if v is not None})
+
+
+def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False) -> str:
+    """The trace file of `recipe` (`trace_recipe`), recorded once and reused."""
+    from pomcp_jax.config import PlannerConfig
+    from pomcp_jax.traces import record
+
+    name = digest(recipe)[:16] + ".npz"
+    if found := made(workdir, "traces", name):
+        return found
+    path = os.path.join(workdir, "traces", name)
+    tmp = _temporary(path)
+    domain = _domain(recipe["domain"], recipe["options"])
+    config = PlannerConfig(num_simulations=recipe["sims"], tree_knowledge=recipe["knowledge"],
+                           rollout_knowledge=getattr(domain, "rollout_knowledge", "legal"))
+    record(domain, config, tmp, seed=recipe["seed"], episodes=recipe["episodes"],
+           workers=workers, progress=progress)
+    os.replace(tmp, path)
+    return path
+
+
+def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int) -> str:
+    """The rule file learned by `recipe` ({traces, learn}), learned once and reused."""
+    from pomcp_jax.learn.rule_file import learn_rule_file
+
+    traces_recipe = trace_recipe(domain, options, recipe["traces"])
+    options = traces_recipe["options"]  # the training domain
+    key = {"domain": domain, "options": options, **recipe}
+    name = digest(key)[:16] + ".lp"
+    if found := made(workdir, "rules", name):
+        return found
+    path = os.path.join(workdir, "rules", name)
+    traces = trace_file(traces_recipe, workdir, workers)
+    tmp = _temporary(path)
+    learn_rule_file(traces, tmp, learn_options(recipe["learn"]), domain_name=domain)
+    os.replace(tmp, path)
+    return path
+
+
+def rules_path(ruleset: RuleSet, sweep: Sweep, workdir: str, workers: int) -> str:
+    """The file of a rule set; a learned one is learned on first use (training domain =
+    the sweep's fixed domain options, overridden by the recipe's traces.domain)."""
+    if ruleset.path:
+        return find_file(ruleset.path, sweep.source)
+    options = {k: sweep.fixed.get(k) for k in domains.option_names(sweep.domain)}
+    options = {k: v for k, v in options.items() if v is not None}
+    return learned_rules(ruleset.recipe, sweep.domain, options, workdir, workers)
