@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pomcp_jax import cli
+from pomcp_jax import cli, study
 from pomcp_jax import sweep as sweeps
 
 CONFIG = """
@@ -258,8 +258,11 @@ def test_incompatible_existing_file_is_one_line_from_the_cli(tmp_path, capsys):
     assert len(errors) == 1 and "another configuration (episodes: 3 -> 5)" in errors[0]
 
 
-@pytest.mark.parametrize("config", sorted(glob.glob(os.path.join(REPO, "experiments",
-                                                                 "*.toml"))))
+SWEEP_CONFIGS = sorted(c for c in glob.glob(os.path.join(REPO, "experiments", "*.toml"))
+                       if study.parts(c) is None)
+
+
+@pytest.mark.parametrize("config", SWEEP_CONFIGS)
 def test_every_experiment_config_and_its_quick_preset_load(config):
     full, quick = sweeps.load(config), sweeps.load(config, quick=True)
     assert full.name == os.path.splitext(os.path.basename(config))[0]

@@ -6,14 +6,17 @@ import argparse
 import os
 import sys
 
-HELP = "run a sweep config (experiments/*.toml); finished cells are kept, a rerun resumes"
+HELP = ("run a sweep config or a study of several (experiments/*.toml); finished cells are "
+        "kept, a rerun resumes")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", help="the sweep config (TOML), e.g. experiments/"
-                        "rocksample_particles.toml")
+                        "rocksample_particles.toml, or a study naming several "
+                        "(experiments/prior_forms.toml)")
     parser.add_argument("--out", help="results CSV (default results/NAME.csv, "
-                        "results/NAME_quick.csv with --quick)")
+                        "results/NAME_quick.csv with --quick); for a study, the folder of "
+                        "its parts' CSVs (default results/)")
     parser.add_argument("--quick", action="store_true",
                         help="the config's small [quick] preset (minutes on 2 cores)")
     parser.add_argument("--workers", type=int,
@@ -29,21 +32,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="plan without first checking each rule file against clingo")
 
 
-def default_out(sweep_name: str, quick: bool) -> str:
-    return os.path.join("results", sweep_name + ("_quick" if quick else "") + ".csv")
+def default_out(sweep_name: str, quick: bool, folder: str = "results") -> str:
+    return os.path.join(folder, sweep_name + ("_quick" if quick else "") + ".csv")
 
 
 def main(args: argparse.Namespace) -> int:
+    from pomcp_jax import study
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    configs = study.parts(args.config)
+    if configs is None:
+        return run_one(args.config, args.out, args)
+    folder = args.out or "results"
+    if os.path.isfile(folder):
+        raise ValueError(f"--out: {folder} is a file; a study writes one CSV per part into "
+                         "a folder")
+    for config in configs:
+        run_one(config, None, args, folder)
+    return 0
+
+
+def run_one(config: str, out: str | None, args: argparse.Namespace,
+            folder: str = "results") -> int:
     from pomcp_jax import sweep as sweeps
     from pomcp_jax.commands._common import check_output
 
-    sweep = sweeps.load(args.config, quick=args.quick)
-    out = args.out or default_out(sweep.name, args.quick)
+    sweep = sweeps.load(config, quick=args.quick)
+    out = out or default_out(sweep.name, args.quick, folder)
     check_output(out, "--out")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     only = sweeps.parse_only(args.only)
     if args.list:
+        print(f"{sweep.name} -> {out}", file=sys.stderr)
         done = sweeps.read_results(out).cells
         for cell in sweeps.select(sweep, only):
             print(f"{cell.id}  {'done' if cell.id in done else 'todo'}  {cell.label()}")
