@@ -86,3 +86,20 @@ def test_the_executable_turns_the_compilation_cache_on(tmp_path, monkeypatch, ca
     finally:
         jax.config.update("jax_compilation_cache_dir", before)
     assert "rocksample:" in capsys.readouterr().out
+
+
+def test_explain_replays_episode_k_of_a_run(capsys, tmp_path):
+    """`explain --first-episode K` plays the instance that episode K of `run` played."""
+    import json
+
+    common = ["--domain", "battery", "--length", "6", "--sims", "16", "--seed", "3",
+              "--tree-knowledge", "rules", "--rules", "rules/battery_paper.lp",
+              "--no-progress", "--workers", "1", "--no-verify"]
+    report = tmp_path / "run.json"
+    assert cli.main(["run", *common, "--episodes", "3", "--json", str(report)]) == 0
+    returns = json.loads(report.read_text())["discounted_returns"]
+    capsys.readouterr()
+    assert cli.main(["explain", *common, "--first-episode", "2"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert header.startswith(f"episode 2: discounted return {returns[2]:.2f},")
+    assert cli.main(["explain", *common, "--first-episode", "-1"]) == 2

@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_domain_arguments(parser)
     add_planner_arguments(parser)
     add_run_arguments(parser)
+    parser.add_argument("--first-episode", type=int, default=0,
+                        help="index of the first episode (0): with the same --seed, episode "
+                             "K of any run or sweep cell is the same instance")
     parser.set_defaults(episodes=1, tree_knowledge="rules")
 
 
@@ -36,12 +39,14 @@ def main(args: argparse.Namespace) -> int:
     domain = domain_from_args(args)
     config = config_from_args(args, domain, record_features=True)
     rules = compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
+    if args.first_episode < 0:
+        raise ValueError(f"--first-episode must be >= 0, got {args.first_episode}")
     run = evaluate(domain, config, seed=args.seed, episodes=args.episodes, workers=1,
-                   progress=not args.no_progress)
+                   first_episode=args.first_episode, progress=not args.no_progress)
     r = run.results
     names = domain.action_names
     for e in range(r.steps.shape[0]):
-        print(f"episode {e}: discounted return {r.discounted_return[e]:.2f}, "
+        print(f"episode {args.first_episode + e}: discounted return {r.discounted_return[e]:.2f}, "
               f"{r.steps[e]} steps, knowledge {config.tree_knowledge}")
         for t in range(int(r.steps[e])):
             features = {k: v[e, t] for k, v in r.features.items()}
