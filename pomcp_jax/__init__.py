@@ -10,6 +10,10 @@ The public API, for scripts and notebooks:
     run = evaluate(rocks, PlannerConfig(num_simulations=1024, tree_knowledge="rules",
                                         rules=rules), seed=0, episodes=10)
     run.summary()["discounted_return_mean"]
+
+A loop of the user's own plans one step at a time (`pomcp_jax.planner`):
+`initial_belief`, then per real step `plan` -> act -> `update_belief`
+(examples/step_by_step.py).
 """
 
 __version__ = "0.1.0"
@@ -23,11 +27,12 @@ from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances
 from pomcp_jax.evaluate import Evaluation, evaluate
 from pomcp_jax.learn import learn_rules
+from pomcp_jax.planner import Belief, Decision, initial_belief, plan, update_belief
 from pomcp_jax.search import search
 from pomcp_jax.tree import Tree
 
 __all__ = [
-    "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree", "compile_rules",
-    "evaluate", "learn_rules", "run_episode", "run_episodes", "sample_instances", "search",
-    "verify_rules",
+    "Belief", "Decision", "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree",
+    "compile_rules", "evaluate", "initial_belief", "learn_rules", "plan", "run_episode",
+    "run_episodes", "sample_instances", "search", "update_belief", "verify_rules",
 ]

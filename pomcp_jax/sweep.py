@@ -50,7 +50,7 @@ import tomllib
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from domains import DOMAINS
+import domains
 from pomcp_jax import shipped
 from pomcp_jax.config import PRIOR_FORM_DEFAULTS
 from pomcp_jax.progress import Progress
@@ -58,7 +58,6 @@ from pomcp_jax.progress import Progress
 KINDS = ("evaluate", "learn")
 TABLES = ("sweep", "domain", "planner", "run", "rules", "traces", "learn", "grid", "plot",
           "quick")
-DOMAIN_OPTIONS = {name: tuple(options) for name, (_, _, options) in DOMAINS.items()}
 PLANNER_KEYS = ("sims", "particles", "knowledge", "rollout_knowledge", "prior_form",
                 "prior_count", "prior_value", "prior_depth", "exploration", "max_depth",
                 "rules_engine")
@@ -142,10 +141,10 @@ class Sweep:
     def setting_keys(self) -> tuple[str, ...]:
         """The CSV's setting columns, in order."""
         if self.kind == "learn":
-            keys = ("domain", *DOMAIN_OPTIONS[self.domain], "traces", "select", "fraction",
+            keys = ("domain", *domain_options(self.domain), "traces", "select", "fraction",
                     "seed")
         else:
-            keys = ("domain", *DOMAIN_OPTIONS[self.domain], "sims", "particles", "knowledge",
+            keys = ("domain", *domain_options(self.domain), "sims", "particles", "knowledge",
                     "rules", "rules_id", "rollout_knowledge", "prior_form", "prior_count",
                     "prior_value", "prior_depth", "exploration", "max_depth", "rules_engine",
                     "seed", "episodes",
@@ -201,7 +200,7 @@ class Sweep:
 
     def trace_recipe(self, settings: dict) -> dict:
         """The trace recipe of a learn cell: the cell's domain, then [traces]."""
-        options = {k: settings.get(k) for k in DOMAIN_OPTIONS[self.domain]}
+        options = {k: settings.get(k) for k in domain_options(self.domain)}
         return trace_recipe(self.domain, options, self.traces)
 
 
@@ -302,10 +301,13 @@ def from_dict(raw: dict, quick: bool = False, source: str = "") -> Sweep:
         raise ValueError(f"unknown sweep kind {kind!r}; choose from {', '.join(KINDS)}")
     dom = dict(raw.get("domain", {}))
     domain = dom.pop("name", None)
-    if domain not in DOMAIN_OPTIONS:
-        raise ValueError(f"[domain] name must be one of {', '.join(DOMAIN_OPTIONS)}, "
-                         f"got {domain!r}")
-    options = DOMAIN_OPTIONS[domain]
+    if domain is None:
+        raise ValueError(f"[domain] needs a name: one of {', '.join(domains.DOMAINS)} or "
+                         "package.module:factory")
+    try:
+        options = domain_options(str(domain))
+    except ValueError as error:
+        raise ValueError(f"[domain] name: {error}") from None
     _only(dom, options, f"option of domain {domain!r}")
     planner, run = raw.get("planner", {}), raw.get("run", {})
     _only(planner, PLANNER_KEYS, "key in [planner]")
@@ -703,11 +705,14 @@ def atomic_write(path: str, text: str) -> None:
     os.replace(tmp, path)
 
 
-def domain_of(sweep: Sweep, settings: dict):
-    import domains
+def domain_options(name: str) -> tuple[str, ...]:
+    """The option keys of domain `name`, registered or `package.module:factory`."""
+    return tuple(domains.spec(name).options)
 
+
+def domain_of(sweep: Sweep, settings: dict):
     return domains.make(sweep.domain, **{k: settings.get(k)
-                                         for k in DOMAIN_OPTIONS[sweep.domain]})
+                                         for k in domain_options(sweep.domain)})
 
 
 def evaluate_cell(cell: Cell, context: Context) -> dict:
@@ -842,7 +847,7 @@ def rules_path(ruleset: RuleSet, context: Context) -> str:
     if ruleset.path:
         return _find_file(ruleset.path, context.sweep.source)
     sweep = context.sweep
-    options = {k: sweep.fixed.get(k) for k in DOMAIN_OPTIONS[sweep.domain]}
+    options = {k: sweep.fixed.get(k) for k in domain_options(sweep.domain)}
     options = {k: v for k, v in options.items() if v is not None}
     return learned_rules(ruleset.recipe, sweep.domain, options, context.workdir,
                          context.workers)
@@ -852,7 +857,7 @@ def learn_cell(cell: Cell, context: Context) -> dict:
     """A learn sweep's cell: learn from a fraction of the examples and compare with the rules
     learned from all of them (the paper's Fig. 4a/b)."""
     sweep, s = context.sweep, cell.settings
-    options = {k: s.get(k) for k in DOMAIN_OPTIONS[sweep.domain] if s.get(k) is not None}
+    options = {k: s.get(k) for k in domain_options(sweep.domain) if s.get(k) is not None}
     recipe = sweep.trace_recipe(s)
     traces = trace_file(recipe, context.workdir, context.workers)
     full = {**sweep.learn, "select": s["select"], "fraction": 1.0}

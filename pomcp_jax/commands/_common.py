@@ -20,8 +20,9 @@ from pomcp_jax.config import (
 
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, choices=("rocksample", "battery", "tiger"),
-                   help="the POMDP")
+    g.add_argument("--domain", required=required, metavar="NAME",
+                   help="the POMDP: rocksample, battery, tiger, or your own as "
+                        "package.module:factory (docs/new_domain.md)")
     g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
                    "classic-11x11")
     g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
@@ -35,16 +36,17 @@ def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True)
 
 
 def domain_from_args(args: argparse.Namespace):
+    """The domain `--domain` names, built from the domain options given. A plugin
+    (`package.module:factory`) gets those of its factory's keyword parameters."""
     import domains
 
-    known = {name: set(spec[2]) for name, spec in domains.DOMAINS.items()}
-    options = {k: getattr(args, k, None) for k in known[args.domain]}
-    given = {k for k, v in vars(args).items() if v is not None}
-    foreign = set().union(*known.values()) & given - set(options)
+    flags = set().union(*(options for _, _, options in domains.DOMAINS.values()))
+    given = {k for k in flags if getattr(args, k, None) is not None}
+    foreign = given - set(domains.spec(args.domain).options)
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
-    return domains.make(args.domain, **options)
+    return domains.make(args.domain, **{k: getattr(args, k) for k in given})
 
 
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:

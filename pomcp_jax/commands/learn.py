@@ -78,16 +78,17 @@ def main(args: argparse.Namespace) -> int:
     check_output(args.out, "--out")
     t0 = time.perf_counter()
     traces = load_traces(args.traces)
-    if args.domain and args.domain != traces.domain:
-        raise ValueError(f"--domain {args.domain} but {args.traces} holds {traces.domain}")
+    name = args.domain or traces.domain  # a plugin's traces record its domain's name only
     recorded = dict(traces.meta["domain_params"])
     if "num_rocks" in recorded:
         recorded["rocks"] = recorded.pop("num_rocks")
     params = {k: v for k, v in recorded.items()
-              if k in domains.DOMAINS[traces.domain][2] and v is not None}
+              if k in domains.spec(name).options and v is not None}
     if traces.domain == "rocksample" and params.get("layout"):
         params = {"layout": params["layout"]}
-    domain = domains.make(traces.domain, **params)
+    domain = domains.make(name, **params)
+    if domain.name != traces.domain:
+        raise ValueError(f"--domain {args.domain} but {args.traces} holds {traces.domain}")
     sig = domain.signature
     examples = build_examples(traces, sig, args.select, args.quantile, args.fraction, args.seed)
     t1 = time.perf_counter()

@@ -134,7 +134,7 @@ def main(args: argparse.Namespace) -> int:
     context = sweeps.Context(sweep=sweep, workers=workers, workdir=sweeps.workdir_of(results))
     learned = sweep.rules["learned"]
     options = {k: v for k, v in sweep.fixed.items()
-               if k in sweeps.DOMAIN_OPTIONS[sweep.domain] and v is not None}
+               if k in sweeps.domain_options(sweep.domain) and v is not None}
     stages = Stages()
     t0 = time.perf_counter()
 

@@ -13,7 +13,8 @@ HELP = "check that the compiled rule mask equals clingo's brave-optimal actions"
 
 
 def add_domain_arguments(parser) -> None:
-    parser.add_argument("--domain", required=True, help="rocksample | battery")
+    parser.add_argument("--domain", required=True,
+                        help="rocksample, battery, or your own as package.module:factory")
     parser.add_argument("--size", type=int, help="RockSample grid size N")
     parser.add_argument("--rocks", type=int, help="RockSample number of rocks M")
     parser.add_argument("--layout", help="RockSample named layout (e.g. paper-12x4)")
@@ -72,7 +73,7 @@ def main(args) -> int:
     if args.traces is not None:
         from pomcp_jax.traces import trace_contexts
 
-        traced = trace_contexts(args.traces, signature, args.domain)
+        traced = trace_contexts(args.traces, signature, domain.name)
         contexts = {k: np.concatenate([v, traced[k].astype(v.dtype)]) for k, v in
                     contexts.items()}
         source += f"; distinct trace contexts: {len(next(iter(traced.values())))}"
