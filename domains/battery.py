@@ -5,10 +5,10 @@ battery (levels 0..10) by one; the level is hidden and read only through a noisy
 Recharge stations lie at known positions, regenerated per episode; recharging costs 3 but
 running dry costs 100 and ends the episode. The domain is small (3 actions, 12 observations)
 but has a long horizon, which is why the paper uses it to show rules helping at larger L.
-The parameters are those of SPEC.md "Battery" (the authors' "closed battery" with every
-station open).
+The parameters are those of docs/domains.md "Battery" (the authors' "closed battery" with
+every station open).
 
-Decisions where SPEC.md leaves room (each pinned by a test):
+Decisions where the sources leave room (each pinned by a test):
 - Stations are drawn as in the authors' generator: from i = 0, while i + K < L, i += U{1..K}
   and i becomes a station. Position 0 is therefore never a station, the last station s
   satisfies s + K >= L, stations lie in 1..L-1, and for L <= K there are none (the battery,

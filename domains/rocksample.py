@@ -1,4 +1,4 @@
-"""RockSample(N, M) as pure JAX functions (SPEC.md "RockSample", "Feature atoms").
+"""RockSample(N, M) as pure JAX functions (docs/domains.md "RockSample(N, M)").
 
 Why this shape: the planner runs millions of simulated steps inside `jit`/`vmap`, so every
 function here is branch-free JAX over small fixed-shape arrays, and the static parameters live
@@ -336,7 +336,7 @@ class RockSample:
 
     def preferred_actions(self, state: RockState, summary: RockSummary,
                           instance: RockInstance) -> jax.Array:
-        """bool[A]: Silver's "smart" knowledge (SPEC.md "Knowledge"), never all False.
+        """bool[A]: Silver's "smart" knowledge (docs/domains.md), never all False.
 
         On an unsampled rock with net > 0: only sample. Otherwise, with no unsampled rock of
         net >= 0: only east. Else moves toward some such rock along their axis (staying on the
@@ -419,7 +419,7 @@ class RockSample:
 
     def features(self, summary: RockSummary, state: RockState,
                  instance: RockInstance) -> dict[str, jax.Array]:
-        """The feature atoms of SPEC.md (names as in `signature`).
+        """The feature atoms of docs/domains.md (names as in `signature`).
 
         Returns guess, dist, delta_x, delta_y: int32[M]; min_dist, max_dist, best_guess,
         worst_guess, sampled: bool[M]; num_sampled: int32[]. The extremes range over unsampled

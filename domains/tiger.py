@@ -6,9 +6,9 @@ may listen (cost 1, hears the tiger's side correctly with probability 0.85) or o
 at random and the problem continues. It is the sanity check for the planner and the particle
 filter: the exact belief is one number, so every estimate can be compared with Bayes' rule.
 
-Choices (SPEC.md "Tiger" gives only the classic constants):
+Choices (the classic problem gives only its constants; docs/domains.md "Tiger"):
 - Never terminal; `max_steps` = 89 = floor(ln 0.01 / ln 0.95), the horizon after which
-  discounting leaves less than 1% of a reward (the rule SPEC.md uses for RockSample).
+  discounting leaves less than 1% of a reward (the rule RockSample uses).
 - `reward_range` = 110, the spread between the best (+10) and worst (-100) reward.
 - No feature map: `signature` is None and `features` returns an empty dict.
 - Every action is legal. The preferred actions are the hand policy: listen, or open the

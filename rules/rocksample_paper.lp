@@ -1,7 +1,7 @@
 % RockSample: the rules ILASP learned in the paper (section 6, "ILASP learns the following
 % axioms"), transcribed for clingo and for `pomcp-jax compile`.
 %
-% Features come from the context as facts (see SPEC.md "Feature atoms"):
+% Features come from the context as facts (docs/domains.md, "RockSample(N, M)"):
 %   guess(R,V) dist(R,D) delta_x(R,D) delta_y(R,D) min_dist(R) sampled(R) num_sampled(N).
 % The suggested actions are the action atoms that are brave consequences of the optimal
 % answer sets of these rules plus the context facts.

@@ -1,4 +1,5 @@
-"""The host conventions (DESIGN.md, "Semantics"): `#show` and declared `#external` domains.
+"""The host conventions (docs/domains.md, "What a rule file means"): `#show` and declared
+`#external` domains.
 
 The reference here is written out independently of `pomcp_jax.asp.host` and the engine: one
 fresh Control per context, the undeclared features added as facts, the declared ones set with

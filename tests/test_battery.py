@@ -1,4 +1,4 @@
-"""Battery: every rule of SPEC.md "Battery" and "Feature atoms", one test each.
+"""Battery: every rule of docs/domains.md "Battery", one test each.
 
 Functions are jitted once at module level and vmapped over many keys or cases, so the whole
 file compiles a handful of programs. Statistical checks allow 4 binomial standard deviations.

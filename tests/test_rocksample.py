@@ -1,4 +1,4 @@
-"""RockSample(N, M): every rule of SPEC.md "RockSample" and "Feature atoms", one test each.
+"""RockSample(N, M): every rule of docs/domains.md "RockSample(N, M)", one test each.
 
 Most tests use a hand-built 5x5 instance with 3 rocks; jitted functions are built once per
 domain (`_jit`) and fed many cases through `vmap` to keep the file fast.

@@ -1,6 +1,6 @@
 """Rules -> a pure array function `mask(features) -> bool[..., A]`, exactly equal to clingo.
 
-Semantics (fixed by DESIGN.md): the suggested actions are the shown action atoms that are
+Semantics (docs/domains.md): the suggested actions are the shown action atoms that are
 brave consequences of the optimal answer sets of rules + the context (`--opt-mode=optN
 --enum-mode=brave`), the context set as a host sets it (`host`): a feature the file declares
 `#external` for is true only in its declared groundings (a gathered `guess[R]` also needs

@@ -1,4 +1,4 @@
-"""The host conventions that are part of a rule file's meaning (DESIGN.md, "Semantics").
+"""The host conventions that are part of a rule file's meaning (docs/domains.md).
 
 A planner that calls clingo grounds the file once and sets each context with
 `assign_external`; it reads the suggested actions from clingo's output. Two things follow,
