@@ -164,18 +164,26 @@ def record(domain, config, path: str | os.PathLike, *, seed: int, episodes: int,
     return Recording(traces=traces, evaluation=evaluation, wall_s=wall)
 
 
-def domain_of(traces: Traces):
-    """The domain a trace file was recorded on, rebuilt from its recorded parameters."""
+def domain_of(traces: Traces, name: str | None = None):
+    """The domain a trace file was recorded on, rebuilt from its recorded parameters.
+
+    `name` builds it with that domain (registered or `package.module:factory`): a plugin's
+    traces record its domain's name only. Raises ValueError when the domain built is not
+    the one the traces hold."""
     import domains
 
+    name = name or traces.domain
     recorded = dict(traces.meta["domain_params"])
     if "num_rocks" in recorded:
         recorded["rocks"] = recorded.pop("num_rocks")
     params = {k: v for k, v in recorded.items()
-              if k in domains.option_names(traces.domain) and v is not None}
+              if k in domains.option_names(name) and v is not None}
     if traces.domain == "rocksample" and params.get("layout"):
         params = {"layout": params["layout"]}
-    return domains.make(traces.domain, **params)
+    domain = domains.make(name, **params)
+    if domain.name != traces.domain:
+        raise ValueError(f"domain {name} but the traces hold {traces.domain}")
+    return domain
 
 
 def _state_dict(states: Any) -> dict[str, np.ndarray]:

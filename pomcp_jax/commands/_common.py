@@ -24,25 +24,30 @@ def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True)
     import domains
 
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, choices=tuple(domains.DOMAINS),
-                   help="the POMDP")
+    g.add_argument("--domain", required=required, metavar="NAME",
+                   help="the POMDP: rocksample, battery, tiger, or your own as "
+                        "package.module:factory (docs/new_domain.md)")
+    added = set()
     for name, (_, _, options) in domains.DOMAINS.items():
         for option, spec in options.items():
-            g.add_argument("--" + option.replace("_", "-"), type=spec.type,
-                           choices=spec.choices, help=f"{name}: {spec.help}")
+            if option not in added:  # an option two domains share is one flag
+                added.add(option)
+                g.add_argument("--" + option.replace("_", "-"), type=spec.type,
+                               choices=spec.choices, help=f"{name}: {spec.help}")
 
 
 def domain_from_args(args: argparse.Namespace):
+    """The domain `--domain` names, built from the domain options given. A plugin
+    (`package.module:factory`) gets those of its factory's keyword parameters."""
     import domains
 
-    options = {k: getattr(args, k, None) for k in domains.option_names(args.domain)}
-    given = {k for k, v in vars(args).items() if v is not None}
-    every = {k for name in domains.DOMAINS for k in domains.option_names(name)}
-    foreign = every & given - set(options)
+    flags = set().union(*(options for _, _, options in domains.DOMAINS.values()))
+    given = {k for k in flags if getattr(args, k, None) is not None}
+    foreign = given - set(domains.option_names(args.domain))
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
-    return domains.make(args.domain, **options)
+    return domains.make(args.domain, **{k: getattr(args, k) for k in given})
 
 
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:

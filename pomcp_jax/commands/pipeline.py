@@ -118,6 +118,7 @@ class Stages:
 
 
 def main(args: argparse.Namespace) -> int:
+    import domains
     from pomcp_jax import plot
     from pomcp_jax import sweep as sweeps
     from pomcp_jax.asp.verify import verify_file
@@ -137,7 +138,7 @@ def main(args: argparse.Namespace) -> int:
     context = sweeps.Context(sweep=sweep, workers=workers, workdir=sweeps.workdir_of(results))
     learned = sweep.rules["learned"]
     options = {k: v for k, v in sweep.fixed.items()
-               if k in sweeps.DOMAIN_OPTIONS[sweep.domain] and v is not None}
+               if k in domains.option_names(sweep.domain) and v is not None}
     stages = Stages()
     t0 = time.perf_counter()
 

@@ -92,16 +92,18 @@ class LearnedRules:
 
 def training_data(traces_path: str, options: LearnOptions, domain_name: str | None = None
                   ) -> TrainingData:
-    """The examples and bias of the trace file at `traces_path`; raises ValueError when the
-    file holds another domain than `domain_name` (when given)."""
+    """The examples and bias of the trace file at `traces_path`, for its domain or for
+    `domain_name` (registered or `package.module:factory`; ValueError when the file holds
+    another domain)."""
     from pomcp_jax import shipped
     from pomcp_jax.traces import domain_of, load_traces
 
     t0 = time.perf_counter()
     traces = load_traces(traces_path)
-    if domain_name and domain_name != traces.domain:
-        raise ValueError(f"--domain {domain_name} but {traces_path} holds {traces.domain}")
-    domain = domain_of(traces)
+    try:
+        domain = domain_of(traces, domain_name)
+    except ValueError as error:
+        raise ValueError(f"{traces_path}: {error}") from None
     examples = build_examples(traces, domain.signature, options.select, options.quantile,
                               options.fraction, options.seed)
     seconds = time.perf_counter() - t0

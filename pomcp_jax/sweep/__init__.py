@@ -26,7 +26,6 @@ from pomcp_jax.sweep.runner import (
     select,
 )
 from pomcp_jax.sweep.schema import (
-    DOMAIN_OPTIONS,
     LEARN_DEFAULTS,
     PRIOR_KEYS,
     Cell,
@@ -54,7 +53,7 @@ from pomcp_jax.sweep.store import (
 )
 
 __all__ = [
-    "DOMAIN_OPTIONS", "LEARN_DEFAULTS", "PRIOR_KEYS", "Cell", "CellRunner", "Context",
+    "LEARN_DEFAULTS", "PRIOR_KEYS", "Cell", "CellRunner", "Context",
     "Report", "Results", "RuleSet", "Sweep", "append_line", "canonical", "check_compatible",
     "digest", "domain_of", "evaluate_cell", "format_line", "from_dict",
     "ignored_prior_settings", "learn_cell", "learn_options", "learned_rules", "load",

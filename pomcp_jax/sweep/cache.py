@@ -37,10 +37,10 @@ def _temporary(path: str) -> str:
 
 def _domain(name: str, options: dict):
     """The domain of a recipe, its options of the types the domain declares (a TOML 5
-    for a float option is 5.0, as on the command line)."""
-    spec = domains.DOMAINS[name][2]
-    return domains.make(name, **{k: spec[k].type(v) for k, v in options.items()
-                                 if v is not None})
+    for a float option is 5.0, as on the command line; a plugin's are taken as given)."""
+    spec = domains.spec(name).options
+    return domains.make(name, **{k: v if spec[k].type is None else spec[k].type(v)
+                                 for k, v in options.items() if v is not None})
 
 
 def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False) -> str:

@@ -38,7 +38,6 @@ from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
 KINDS = ("evaluate", "learn")
 TABLES = ("sweep", "domain", "planner", "run", "rules", "traces", "learn", "grid", "plot",
           "quick")
-DOMAIN_OPTIONS = {name: domains.option_names(name) for name in domains.DOMAINS}
 PLANNER_KEYS = ("sims", "particles", "knowledge", "rollout_knowledge", "prior_form",
                 "prior_count", "prior_value", "prior_depth", "exploration", "max_depth",
                 "rules_engine")
@@ -124,10 +123,10 @@ class Sweep:
     def setting_keys(self) -> tuple[str, ...]:
         """The CSV's setting columns, in order."""
         if self.kind == "learn":
-            keys = ("domain", *DOMAIN_OPTIONS[self.domain], "traces", "select", "fraction",
+            keys = ("domain", *domains.option_names(self.domain), "traces", "select", "fraction",
                     "seed")
         else:
-            keys = ("domain", *DOMAIN_OPTIONS[self.domain], "sims", "particles", "knowledge",
+            keys = ("domain", *domains.option_names(self.domain), "sims", "particles", "knowledge",
                     "rules", "rules_id", "rollout_knowledge", "prior_form", "prior_count",
                     "prior_value", "prior_depth", "exploration", "max_depth", "rules_engine",
                     "seed", "episodes",
@@ -183,7 +182,7 @@ class Sweep:
 
     def trace_recipe(self, settings: dict) -> dict:
         """The trace recipe of a learn cell: the cell's domain, then [traces]."""
-        options = {k: settings.get(k) for k in DOMAIN_OPTIONS[self.domain]}
+        options = {k: settings.get(k) for k in domains.option_names(self.domain)}
         return trace_recipe(self.domain, options, self.traces)
 
 
@@ -313,10 +312,13 @@ def from_dict(raw: dict, quick: bool = False, source: str = "") -> Sweep:
         raise ValueError(f"unknown sweep kind {kind!r}; choose from {', '.join(KINDS)}")
     dom = dict(raw.get("domain", {}))
     domain = dom.pop("name", None)
-    if domain not in DOMAIN_OPTIONS:
-        raise ValueError(f"[domain] name must be one of {', '.join(DOMAIN_OPTIONS)}, "
-                         f"got {domain!r}")
-    options = DOMAIN_OPTIONS[domain]
+    if domain is None:
+        raise ValueError(f"[domain] needs a name: one of {', '.join(domains.DOMAINS)} or "
+                         "package.module:factory")
+    try:
+        options = domains.option_names(str(domain))
+    except ValueError as error:
+        raise ValueError(f"[domain] name: {error}") from None
     _only(dom, options, f"option of domain {domain!r}")
     planner, run = raw.get("planner", {}), raw.get("run", {})
     _only(planner, PLANNER_KEYS, "key in [planner]")
