@@ -26,6 +26,7 @@ from pomcp_jax.asp import compile_rules, verify_rules
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.episode import EpisodeResult, run_episode, run_episodes, sample_instances
 from pomcp_jax.evaluate import Evaluation, evaluate
+from pomcp_jax.inspect_tree import step_tree, tree_dict, tree_dot
 from pomcp_jax.learn import learn_rules
 from pomcp_jax.planner import Belief, Decision, initial_belief, plan, update_belief
 from pomcp_jax.search import search
@@ -34,5 +35,6 @@ from pomcp_jax.tree import Tree
 __all__ = [
     "Belief", "Decision", "EpisodeResult", "Evaluation", "PlannerConfig", "RulePrior", "Tree",
     "compile_rules", "evaluate", "initial_belief", "learn_rules", "plan", "run_episode",
-    "run_episodes", "sample_instances", "search", "update_belief", "verify_rules",
+    "run_episodes", "sample_instances", "search", "step_tree", "tree_dict", "tree_dot",
+    "update_belief", "verify_rules",
 ]

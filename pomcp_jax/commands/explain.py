@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 import numpy as np
 
@@ -10,9 +12,11 @@ from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_planner_arguments,
     add_run_arguments,
+    check_output,
     config_from_args,
     consts_from_args,
     domain_from_args,
+    write_json,
 )
 
 HELP = ("play episodes with a rule prior and print, per real step, the root features as ASP "
@@ -27,6 +31,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="index of the first episode (0): with the same --seed, episode "
                              "K of any run or sweep cell is the same instance")
     parser.set_defaults(episodes=1, tree_knowledge="rules")
+    g = parser.add_argument_group("search tree")
+    g.add_argument("--tree-out", metavar="FILE",
+                   help="write the first episode's search tree of one step to FILE.json and "
+                        "FILE.dot (a .json or .dot suffix of FILE is dropped first)")
+    g.add_argument("--tree-step", type=int, default=0, metavar="K",
+                   help="the real step whose tree --tree-out writes (0, the first)")
+    g.add_argument("--tree-depth", type=int, default=2, metavar="D",
+                   help="edges below the root that --tree-out keeps (2)")
+    g.add_argument("--tree-top-k", type=int, default=3, metavar="K",
+                   help="the most visited actions kept per node, and observation branches "
+                        "per action (3)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -36,6 +51,7 @@ def main(args: argparse.Namespace) -> int:
 
     if not args.rules:
         raise ValueError("explain needs --rules FILE")
+    tree_base = _tree_base(args)
     domain = domain_from_args(args)
     config = config_from_args(args, domain, record_features=True)
     rules = compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
@@ -66,7 +82,56 @@ def main(args: argparse.Namespace) -> int:
             chosen = [_atom(name, a) for name, table in derived.items()
                       for a in map(tuple, np.argwhere(table[0]))]
             print(f"  derived (brave): {', '.join(chosen) or '(none)'}")
+    if tree_base:
+        _write_tree(tree_base, args, domain, config, rules, r)
     return 0
+
+
+def _tree_base(args: argparse.Namespace) -> str | None:
+    """FILE of `--tree-out FILE` without a .json / .dot suffix, checked writable; the
+    tree options checked in range."""
+    for flag, value, low in (("--tree-step", args.tree_step, 0),
+                             ("--tree-depth", args.tree_depth, 0),
+                             ("--tree-top-k", args.tree_top_k, 1)):
+        if value < low:
+            raise ValueError(f"{flag} must be >= {low}, got {value}")
+    if not args.tree_out:
+        return None
+    base, ext = os.path.splitext(args.tree_out)
+    base = base if ext in (".json", ".dot") else args.tree_out
+    for suffix in (".json", ".dot"):
+        check_output(base + suffix, "--tree-out")
+    return base
+
+
+def _write_tree(base: str, args: argparse.Namespace, domain, config, rules, r) -> None:
+    """The tree of step `--tree-step` of episode 0 as BASE.json and BASE.dot."""
+    from pomcp_jax.inspect_tree import action_atoms, step_tree, tree_dict, tree_dot
+
+    step = args.tree_step
+    if step >= int(r.steps[0]):
+        raise ValueError(f"--tree-step {step}: episode 0 has steps 0..{int(r.steps[0]) - 1}")
+    tree, chosen = step_tree(domain, config, seed=args.seed, episode=0, step=step,
+                             actions=[int(a) for a in r.actions[0, :step]])
+    names = action_atoms(domain)
+    doc = tree_dict(tree, names, max_depth=args.tree_depth, top_k=args.tree_top_k,
+                    prior_visits=config.pseudo_visits[0])
+    features = {k: v[0, step] for k, v in r.features.items()}
+    fired = [f"{loc}: " + ", ".join(_atom(head, a) for a in atoms)
+             for loc, head, atoms in rules.fired(features)]
+    taken = names[int(r.actions[0, step])]
+    doc = {"episode": 0, "step": step, "action_taken": taken,
+           "action_chosen_from_tree": names[chosen], "rules_fired": fired, **doc}
+    write_json(base + ".json", doc)
+    title = f"episode 0, step {step}: took {taken}" + "".join(f"\nfired {f}" for f in fired)
+    with open(base + ".dot", "w") as f:
+        f.write(tree_dot(doc, title))
+    print(f"search tree of step {step}: {base}.json, {base}.dot ({len(doc['nodes'])} of "
+          f"{doc['num_nodes']} nodes)")
+    if chosen != int(r.actions[0, step]):
+        print(f"pomcp-jax: warning: the tree recomputed for step {step} picks "
+              f"{names[chosen]}, the episode took {taken} (XLA rounding differs outside the "
+              "whole-episode function)", file=sys.stderr)
 
 
 def _atom(name: str, args: tuple[int, ...]) -> str:
