@@ -58,7 +58,7 @@ def ucb1(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
     log_n = jnp.log(tree.node_visits[node].astype(jnp.float32) + 1.0)
     q, n = q_values(tree, node), tree.visits[node]
     # One scalar per action, ties included: as vectors (`allowed & (score == _max(score))`)
-    # XLA builds `allowed` as an array of one-element kernels, and a search ran 2.6x slower.
+    # XLA builds `allowed` as an array of one-element kernels, and a search runs 2.6x slower.
     score = [jnp.where(allowed[a], _ucb1_score(q[a], n[a], log_n, exploration), -jnp.inf)
              for a in range(n.shape[0])]
     return _pick(key, allowed, score)

@@ -198,7 +198,7 @@ class PlannerConfig:
         c = domain.reward_range if self.exploration is None else self.exploration
         # Default V(ha) = c for every prior: optimistic, as the paper sets it for rules. The
         # classic code's V = 1 for preferred actions sits far below RockSample's returns
-        # (~10-20) and made the preferred tree prior worse than none: classic-7x8 at 2^10,
+        # (~10-20) and makes the preferred tree prior worse than none: classic-7x8 at 2^10,
         # 16 paired episodes: V = 1 3.75 vs V = c 15.51 (legal 10.91).
         prior_value = c if self.prior_value is None else self.prior_value
         return dataclasses.replace(

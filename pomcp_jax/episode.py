@@ -142,9 +142,9 @@ def _once(always: jax.Array, x):
 
     XLA copies a cheap producer into every fusion that consumes it, which inside the search
     loop saves kernel launches. In the code that runs once per real step (keys, best
-    action, real step, summaries) it only multiplied compile time: that part was 5557 of
-    the runner's 9657 fused instructions, and 1429 of 5521 behind these loops (XLA compile
-    of the legal runner at 2^12 measured 3.1-3.5 s before, 2.5-2.7 s after). A loop of one
+    action, real step, summaries) it only multiplies compile time: copied, that part is 5557
+    of the legal runner's 9657 fused instructions at 2^12 and the runner compiles in
+    3.1-3.5 s; behind these loops it is 1429 of 5521, compiled in 2.5-2.7 s. A loop of one
     trip that XLA cannot count is a boundary it does not fuse across; optimization barriers
     are removed by XLA:CPU before fusion. `always` is a traced True (the step counter >= 0):
     the loop then runs once and returns `x`.

@@ -146,8 +146,8 @@ def _add_summary(domain: Domain, instance: Instance, leaf: _Descent
     The new row is its parent's summary updated by the last edge. The leaf's summary is read
     back from the written table rather than taken from the update: then nothing reads the
     old table after the write, and XLA writes the row in place instead of copying the table
-    every simulation (measured: the copy, or updating a summary at every descent step,
-    made the rule prior cost 1.4x plain POMCP).
+    every simulation (the copy, or updating a summary at every descent step, makes the rule
+    prior cost 1.4x plain POMCP).
     """
     row = leaf.tree.num_nodes  # the row `expand` fills
     parent = jax.tree_util.tree_map(lambda t: t[leaf.node], leaf.summaries)

@@ -197,8 +197,9 @@ def _return_at(tails: jax.Array, d: jax.Array, length: jax.Array, leaf_return: j
                discount: float) -> jax.Array:
     """G[d] (float32[]) from the tails of `_discounted_tails`.
 
-    The product by the constant reciprocal, and the order of the terms, are what XLA made of
-    the earlier form over the whole path: kept so that searches give the same bits as then.
+    The product by the constant reciprocal, and the order of the terms, are those of the
+    vectorized form over the whole path: the trees pinned by tests/test_golden.py and the
+    returns quoted in docs/ were computed this way, and another order moves their last bits.
     """
     gamma = jnp.float32(discount)
     leaf = leaf_return * gamma ** (length.astype(jnp.float32) - d.astype(jnp.float32))

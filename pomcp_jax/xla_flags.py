@@ -5,7 +5,7 @@ default) as a sequence of kernels launched one by one at every iteration; smalle
 are compiled into one function. The simulation loop of a search carries its tree, so by
 default each simulation costs some 40 kernel launches. Raising the threshold compiles a
 whole search, and a whole episode, into one function: the same results bit for bit, about
-1.6x more simulations per second and shorter compiles (docs/results.md, section 5).
+1.6x more simulations per second and shorter compiles (docs/performance.md).
 
 The option is read when JAX starts its CPU backend, so `import pomcp_jax` sets it in
 `XLA_FLAGS` (which worker processes inherit) unless the user's `XLA_FLAGS` already passes

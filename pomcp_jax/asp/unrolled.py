@@ -5,10 +5,11 @@ module is a third one: its arrays are numpy object arrays whose elements are JAX
 Python constants, so every reduction over an entity axis becomes a chain of scalar
 operations and constants fold away while tracing. Why: on CPU, XLA ends a fusion at every
 reduction, and each fusion is a kernel launch of its own. Inside the search loop, the
-paper's RockSample rules written with jax.numpy added 31 kernels to every simulation; this
-way (with `tree._packed`'s packed mask and RockSample's reduction-free features) they
-fuse into the node's row writes, and the rule prior's cost fell from 1.28x plain POMCP to
-1.07-1.14x (1.03-1.04x since the search loop compiles to one function). Only for one
+paper's RockSample rules written with jax.numpy add 31 kernels to every simulation and
+cost 1.28x plain POMCP when the loops run kernel by kernel; this way (with
+`tree._packed`'s packed mask and RockSample's reduction-free features) they fuse into the
+node's row writes: 1.07-1.14x kernel by kernel, 1.03-1.04x with the search loop compiled
+to one function (docs/performance.md). Only for one
 context at a time (a batch of B contexts would unroll B times); `CompiledRules.mask`
 chooses.
 """
