@@ -1,8 +1,9 @@
 """One real step's search tree, as a JSON-ready dict and as Graphviz DOT, for reading by eye.
 
 `step_tree` recomputes the tree a planner built at one step of one episode (the episode's
-keys and belief, as `episode.run_episode` derives them); `tree_dict` turns a tree into nested
-plain data, cut to a depth and to the most visited children so that files stay small;
+keys and belief, as `episode.run_episode` derives them, replayed with `pomcp_jax.planner`);
+`tree_dict` turns a tree into nested plain data, cut to a depth and to the most visited
+children so that files stay small;
 `tree_dot` draws that dict as pomdp-py's TreeDebugger does: a box per belief node (history h),
 an ellipse per action edge (h, a), and an arrow per observation branch to the next node.
 
@@ -21,12 +22,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from pomcp_jax import belief, prior, rng
-from pomcp_jax.action_selection import best_action
+from pomcp_jax import planner, rng
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain
 from pomcp_jax.episode import episode_key, sample_instances
-from pomcp_jax.search import search
 from pomcp_jax.tree import UNVISITED, Tree, q_values
 
 
@@ -34,11 +33,13 @@ def step_tree(domain: Domain, config: PlannerConfig, *, seed: int, episode: int 
               step: int = 0, actions: Sequence[int] | None = None) -> tuple[Tree, int]:
     """The tree searched at real step `step` of episode `episode` of a run seeded `seed`.
 
-    The steps before `step` are replayed with the episode's own keys: each takes the action
-    given in `actions` (e.g. a recorded episode's, so that the belief follows that episode
-    exactly) or, where `actions` is None or too short, plans it again. The tree is computed
-    outside the whole-episode function, so it is the episode's tree up to XLA's rounding;
-    the returned action (the one the planner picks from it) shows whether the two agree.
+    The episode is replayed step by step (`pomcp_jax.planner`) with the keys, instance and
+    initial belief `episode.run_episode` derives for it. Each step before `step` takes the
+    action given in `actions` (e.g. a recorded episode's, so that the belief follows that
+    episode exactly) or, where `actions` is None or too short, plans it again. The tree is
+    computed outside the whole-episode function, so it is the episode's tree up to XLA's
+    rounding; the returned action (the one the planner picks from it) shows whether the two
+    agree.
 
     Returns:
       (the unbatched tree as numpy arrays, root at node 0; the action chosen from it).
@@ -51,43 +52,31 @@ def step_tree(domain: Domain, config: PlannerConfig, *, seed: int, episode: int 
         lambda x: x[0], sample_instances(domain, seed_key, jnp.asarray([episode], jnp.int32)))
     k_state, k_belief, k_run = rng.split(episode_key(seed_key, episode), 3)
     state = domain.sample_state(k_state, instance)
-    particles = domain.initial_belief(k_belief, instance, config.num_particles)
-    summary = domain.initial_summary(instance)
-    plan = _planner(domain, config)
+    belief = planner.initial_belief(k_belief, domain, config, instance)
     for t in range(step + 1):
-        keys = rng.split(rng.fold_in(k_run, t), 4)
-        tree, action = plan(keys, instance, particles, state, summary)
+        # run_episode's (search, act, step, update) keys; `plan` splits its key in two, and
+        # split(k, 2) is the first two of split(k, 4)
+        k_step_t = rng.fold_in(k_run, t)
+        _, _, k_step, k_update = rng.split(k_step_t, 4)
+        decision = planner.plan(k_step_t, domain, config, instance, belief, state)
         if t == step:
-            return jax.tree_util.tree_map(np.asarray, tree), int(action)
+            return (jax.tree_util.tree_map(np.asarray, decision.tree),
+                    int(decision.action))
+        action = decision.action
         if actions is not None and t < len(actions):
             action = jnp.asarray(actions[t], jnp.int32)
-        state, particles, summary, done = _advance(domain, keys, instance, particles, state,
-                                                   summary, action)
+        next_state, obs, _, done = _world_step(domain, k_step, state, action, instance)
+        belief, _ = planner.update_belief(k_update, domain, instance, belief, state, action,
+                                          obs, next_state)
+        state = next_state
         if bool(done):
             raise ValueError(f"episode {episode} ends after {t + 1} steps: no step {step}")
     raise AssertionError("unreachable")
 
 
-@functools.lru_cache(maxsize=8)
-def _planner(domain: Domain, config: PlannerConfig):
-    """jit of (step keys uint32[4, 2], instance, particles, state, summary) -> (tree, action),
-    one real step's search and choice as `episode.run_episode` makes them."""
-    def plan(keys, instance, particles, state, summary):
-        root_summary = domain.summary_from_particles(particles, summary, instance)
-        tree = search(keys[0], domain, config, instance, particles, state, root_summary)
-        allowed = prior.allowed_actions(domain, config.tree_knowledge, state, instance)
-        return tree, best_action(keys[1], tree, allowed)
-    return jax.jit(plan)
-
-
 @functools.partial(jax.jit, static_argnums=0)
-def _advance(domain: Domain, keys, instance, particles, state, summary, action):
-    """The real step and belief update after `action`: (state, particles, summary, done)."""
-    next_state, obs, _, done = domain.step(keys[2], state, action, instance)
-    next_summary = domain.update_summary(summary, state, action, obs, instance)
-    particles, _ = belief.update(keys[3], domain, instance, particles, action, obs,
-                                 next_summary, next_state)
-    return next_state, particles, next_summary, done
+def _world_step(domain: Domain, key, state, action, instance):
+    return domain.step(key, state, action, instance)
 
 
 def action_atoms(domain: Domain) -> tuple[str, ...]:

@@ -82,10 +82,11 @@ def test_explain_writes_the_chosen_steps_tree_as_json_and_dot(tmp_path, capsys):
     out = tmp_path / "tree.json"
     code = cli.main(["explain", "--domain", "battery", "--length", "10", "--rules",
                      "rules/battery_paper.lp", "--sims", "64", "--no-progress",
-                     "--tree-out", str(out), "--tree-step", "1", "--tree-depth", "1"])
+                     "--first-episode", "3", "--tree-out", str(out), "--tree-step", "1",
+                     "--tree-depth", "1"])
     assert code == 0
     doc = json.loads(out.read_text())
-    assert doc["step"] == 1 and doc["nodes"][0]["visits"] == 64
+    assert (doc["episode"], doc["step"]) == (3, 1) and doc["nodes"][0]["visits"] == 64
     assert doc["action_chosen_from_tree"] == doc["action_taken"]
     assert max(n["depth"] for n in doc["nodes"]) <= 1
     _check_dot((tmp_path / "tree.dot").read_text())

@@ -33,8 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(episodes=1, tree_knowledge="rules")
     g = parser.add_argument_group("search tree")
     g.add_argument("--tree-out", metavar="FILE",
-                   help="write the first episode's search tree of one step to FILE.json and "
-                        "FILE.dot (a .json or .dot suffix of FILE is dropped first)")
+                   help="write the search tree of one step of the first episode (--first-episode) "
+                        "to FILE.json and FILE.dot (a .json or .dot suffix of FILE is dropped "
+                        "first)")
     g.add_argument("--tree-step", type=int, default=0, metavar="K",
                    help="the real step whose tree --tree-out writes (0, the first)")
     g.add_argument("--tree-depth", type=int, default=2, metavar="D",
@@ -105,13 +106,14 @@ def _tree_base(args: argparse.Namespace) -> str | None:
 
 
 def _write_tree(base: str, args: argparse.Namespace, domain, config, rules, r) -> None:
-    """The tree of step `--tree-step` of episode 0 as BASE.json and BASE.dot."""
+    """The tree of step `--tree-step` of the run's first episode as BASE.json and BASE.dot."""
     from pomcp_jax.inspect_tree import action_atoms, step_tree, tree_dict, tree_dot
 
-    step = args.tree_step
+    step, episode = args.tree_step, args.first_episode
     if step >= int(r.steps[0]):
-        raise ValueError(f"--tree-step {step}: episode 0 has steps 0..{int(r.steps[0]) - 1}")
-    tree, chosen = step_tree(domain, config, seed=args.seed, episode=0, step=step,
+        raise ValueError(f"--tree-step {step}: episode {episode} has steps "
+                         f"0..{int(r.steps[0]) - 1}")
+    tree, chosen = step_tree(domain, config, seed=args.seed, episode=episode, step=step,
                              actions=[int(a) for a in r.actions[0, :step]])
     names = action_atoms(domain)
     doc = tree_dict(tree, names, max_depth=args.tree_depth, top_k=args.tree_top_k,
@@ -120,10 +122,10 @@ def _write_tree(base: str, args: argparse.Namespace, domain, config, rules, r) -
     fired = [f"{loc}: " + ", ".join(_atom(head, a) for a in atoms)
              for loc, head, atoms in rules.fired(features)]
     taken = names[int(r.actions[0, step])]
-    doc = {"episode": 0, "step": step, "action_taken": taken,
+    doc = {"episode": episode, "step": step, "action_taken": taken,
            "action_chosen_from_tree": names[chosen], "rules_fired": fired, **doc}
     write_json(base + ".json", doc)
-    title = f"episode 0, step {step}: took {taken}" + "".join(f"\nfired {f}" for f in fired)
+    title = f"episode {episode}, step {step}: took {taken}" + "".join(f"\nfired {f}" for f in fired)
     with open(base + ".dot", "w") as f:
         f.write(tree_dot(doc, title))
     print(f"search tree of step {step}: {base}.json, {base}.dot ({len(doc['nodes'])} of "
