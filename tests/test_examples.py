@@ -47,7 +47,6 @@ def test_plugin_resolves_from_the_working_directory(outside_the_path, monkeypatc
     ("examples.corridor:nothing", "has no attribute 'nothing'"),
     ("examples.corridor:P_DRAFT", "'P_DRAFT' is not callable"),
     ("examples.corridor:CorridorInstance", "lacks"),
-    ("chess", "unknown domain 'chess'"),
 ])
 def test_a_bad_plugin_is_a_one_line_error(outside_the_path, capsys, name, message):
     assert cli.main(["run", "--domain", name, "--no-progress"]) == 2

@@ -198,22 +198,19 @@ def test_an_empty_rule_file_warns_on_compile_and_verify_and_cannot_plan(tmp_path
     one_line_error(capsys, code, empty, "suggest no action")
 
 
-def test_a_50000_rule_file_verifies_500_contexts_within_30_seconds(tmp_path, capsys):
+@pytest.mark.slow  # about 20 s on an idle core; its time is benchmarks/verify.py's figure
+def test_a_50000_rule_file_verifies_500_contexts(tmp_path, capsys):
     lines = []
     for i in range(50_000):
         k = (i * 7) % 100
         lines.append(f"sample(R) :- guess(R,V), V >= {k}, not sampled(R)." if i % 2 else
                      f"check(R) :- guess(R,V), V <= {k}, dist(R,{i % 5}).")
     path = write(tmp_path, "huge.lp", "\n".join(lines) + "\n")
-    t0 = time.perf_counter()
     code = cli.main(["verify", path, *ROCKS, "--random", "500"])
-    seconds = time.perf_counter() - t0
     captured = capsys.readouterr()
     assert code == 0 and "disagreements: 0" in captured.out
     assert "verify: 250/500 contexts checked" in captured.err
     assert "verify: 500/500 contexts checked" in captured.err
-    print(f"50,000-rule verify of 500 contexts: {seconds:.1f} s")
-    assert seconds <= 30.0
 
 
 def test_planning_refuses_rules_clingo_disagrees_with_naming_a_context(monkeypatch, capsys):

@@ -12,6 +12,7 @@ import pytest
 
 from pomcp_jax import cli, study, traces
 from pomcp_jax import sweep as sweeps
+from pomcp_jax.sweep import schema
 
 CONFIG = """
 [sweep]
@@ -301,17 +302,8 @@ def test_one_real_cell_end_to_end(tmp_path):
     assert json.loads(row["versions"])["jax"]
 
 
-# rules/rocksample_paper.lp's text (a comment) differs from the one those rows were measured
-# with: its hash is part of every rules:paper cell's id and of the fingerprint.
-_PAPER_RULES_EDITED = pytest.mark.xfail(
-    strict=True, raises=ValueError,
-    reason="rules/rocksample_paper.lp differs from the text the docs/data rows were run with")
-
-
-@pytest.mark.parametrize("name", [
-    "prior_confirm_battery", "prior_forms_battery",
-    pytest.param("prior_confirm_rocksample", marks=_PAPER_RULES_EDITED),
-    pytest.param("prior_forms_rocksample", marks=_PAPER_RULES_EDITED)])
+@pytest.mark.parametrize("name", ["prior_confirm_battery", "prior_forms_battery",
+                                  "prior_confirm_rocksample", "prior_forms_rocksample"])
 def test_the_shipped_results_files_resume_under_their_configs(name):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
     cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
@@ -342,3 +334,13 @@ def test_a_bad_learn_extra_is_refused_when_the_config_loads(tmp_path, extra, mes
             .replace("'", '"'))
     with pytest.raises(ValueError, match=message):
         sweeps.load(write_config(tmp_path, text))
+
+
+def test_a_rule_files_identity_ignores_comments_and_spacing_but_not_rules():
+    base = 'east :- target(R). % the exit\nsample(R) :- dist(R,0), guess(R,"% 90").\n'
+    annotated = '%* why these rules *%\neast   :-  target(R).\n\n% a note\n' \
+                'sample(R) :- dist(R,0), guess(R,"% 90"). % kept\n'
+    assert schema.rules_identity(base) == schema.rules_identity(annotated)
+    assert schema.rules_identity(base) != schema.rules_identity(base.replace("% 90", "%90"))
+    assert schema.rules_identity(base) != schema.rules_identity(base.replace("0)", "1)"))
+    assert schema.rules_identity(base) != schema.rules_identity(base, (("n", 4),))

@@ -19,12 +19,24 @@ from pomcp_jax.config import (
 )
 
 
+def _domain_name(text: str) -> str:
+    """A built-in domain or a plugin's package.module:factory (imported later, when used):
+    a misspelt built-in is an option error naming --domain."""
+    import domains
+
+    if ":" not in text and text not in domains.DOMAINS:
+        raise argparse.ArgumentTypeError(
+            f"unknown domain {text!r}; choose from {', '.join(domains.DOMAINS)} or give "
+            "your own as package.module:factory")
+    return text
+
+
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
     """`--domain` and every domain's options (`domains.DOMAINS`), e.g. `--size`."""
     import domains
 
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, metavar="NAME",
+    g.add_argument("--domain", required=required, metavar="NAME", type=_domain_name,
                    help="the POMDP: rocksample, battery, tiger, or your own as "
                         "package.module:factory (docs/new_domain.md)")
     added = set()

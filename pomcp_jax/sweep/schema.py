@@ -27,6 +27,7 @@ import hashlib
 import itertools
 import json
 import os
+import re
 import tomllib
 from typing import Any
 
@@ -84,7 +85,8 @@ LEARN_JSON = ("metrics", "versions")
 
 @dataclasses.dataclass(frozen=True)
 class RuleSet:
-    """A rule file given by path (`sha` of its text) or learned from traces (`recipe`)."""
+    """A rule file given by path (`sha`: its `rules_identity`) or learned from traces
+    (`recipe`)."""
 
     name: str
     path: str | None = None
@@ -275,6 +277,23 @@ def digest(obj: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+# What carries no meaning in ASP: comments (outside string literals) and spacing.
+_ASP_SPACING = re.compile(r'("(?:\\.|[^"\\])*")|(?:\s|%\*.*?\*%|%[^\n]*)+', re.DOTALL)
+
+
+def program_text(text: str) -> str:
+    """A rule file's text without its comments, each run of space and comments one space:
+    what its identity is taken of, so annotating a rule file keeps the cells measured
+    with it."""
+    return _ASP_SPACING.sub(lambda m: m.group(1) or " ", text).strip()
+
+
+def rules_identity(text: str, consts: tuple[tuple[str, int], ...] = ()) -> str:
+    """The identity of a rule file's program (`program_text`) with its -c constants."""
+    program = program_text(text)
+    return digest(program + canonical(dict(consts))) if consts else digest(program)
+
+
 def load(path: str, quick: bool = False) -> Sweep:
     """The sweep described by the TOML file at `path` (its [quick] preset merged if `quick`).
 
@@ -388,7 +407,7 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
         if isinstance(spec, str):
             path = find_file(spec, source)
             with open(path, "rb") as f:
-                out[name] = RuleSet(name, path=spec, sha=digest(f.read().decode()))
+                out[name] = RuleSet(name, path=spec, sha=rules_identity(f.read().decode()))
         elif isinstance(spec, dict) and "file" in spec:  # {file = "x.lp", const = {n = 4}}
             _only(spec, ("file", "const"), f"key in [rules.{name}]")
             consts = spec.get("const", {})
@@ -401,8 +420,7 @@ def _rulesets(table: dict, source: str) -> dict[str, RuleSet]:
                 text = f.read().decode()
             pairs = tuple(sorted(consts.items()))
             out[name] = RuleSet(name, path=spec["file"], consts=pairs,
-                                sha=digest(text + canonical(dict(pairs))) if pairs
-                                else digest(text))
+                                sha=rules_identity(text, pairs))
         elif isinstance(spec, dict):
             _only(spec, ("traces", "learn"), f"key in [rules.{name}]")
             traces = _with_defaults(spec.get("traces", {}), TRACE_DEFAULTS,
