@@ -11,7 +11,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 import tomllib
 
 import numpy as np
@@ -236,14 +235,12 @@ def test_planning_refuses_rules_clingo_disagrees_with_naming_a_context(monkeypat
     assert "planned" in capsys.readouterr().err and planned  # --no-verify goes on to plan
 
 
-def test_pre_planning_check_is_well_under_a_second_for_the_shipped_files():
+def test_the_pre_planning_check_passes_the_shipped_files():
+    # Its time per file is a figure of benchmarks/verify.py.
     for path, domain in (("rules/rocksample_paper.lp", domains.make("rocksample",
                                                                     layout="paper-12x4")),
                          ("rules/battery_authors.lp", domains.make("battery", length=75))):
-        compiled = compile_rules(path, domain.signature, domain.num_actions)
-        t0 = time.perf_counter()
-        check_before_planning(compiled)
-        assert time.perf_counter() - t0 < 1.0, path
+        check_before_planning(compile_rules(path, domain.signature, domain.num_actions))
 
 
 def test_rule_paths_resolve_alike_for_every_command(tmp_path, monkeypatch, capsys):
@@ -287,12 +284,12 @@ def test_option_syntax_errors_are_one_line_too(argv, names, capsys):
     one_line_error(capsys, stop.value.code, *names, "--help")
 
 
-def test_a_configuration_too_big_for_memory_is_refused_with_the_figure(capsys):
-    t0 = time.perf_counter()
+def test_a_configuration_too_big_for_memory_is_refused_with_the_figure(monkeypatch, capsys):
+    monkeypatch.setattr(EVALUATE, "evaluate", _no_planning)  # refused before any planning
     err = one_line_error(capsys, cli.main(["run", "--domain", "rocksample", "--size",
                                            "100000", "--rocks", "4", "--no-progress"]),
                          "GB", "100,000 x 100,000")
-    assert "needs at least" in err and time.perf_counter() - t0 < 5.0
+    assert "needs at least" in err
 
 
 def test_one_particle_runs_with_a_warning(monkeypatch, capsys):
@@ -304,14 +301,13 @@ def test_one_particle_runs_with_a_warning(monkeypatch, capsys):
 
 @pytest.mark.parametrize("command", [["run", "--domain", "tiger"],
                                      ["compare", "--domain", "battery"]])
-def test_bad_json_paths_are_refused_before_any_work(command, tmp_path, capsys):
-    t0 = time.perf_counter()
+def test_bad_json_paths_are_refused_before_any_work(command, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(EVALUATE, "evaluate", _no_planning)  # an error naming --json first
     one_line_error(capsys, cli.main([*command, "--json", str(tmp_path), "--no-progress"]),
                    "--json", str(tmp_path), "directory")
     blocker = write(tmp_path, "file", "x")
     one_line_error(capsys, cli.main([*command, "--json", f"{blocker}/out.json",
                                      "--no-progress"]), "--json", "not a directory")
-    assert time.perf_counter() - t0 < 5.0  # nothing was compiled or played
 
 
 def test_sweep_and_trace_outputs_are_checked_first(tmp_path, capsys):
