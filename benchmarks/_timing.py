@@ -7,10 +7,12 @@ import resource
 import time
 
 import jax
+import jax.numpy as jnp
 
 import domains
 from pomcp_jax import rng
 from pomcp_jax.config import PlannerConfig
+from pomcp_jax.episode import sample_instances
 from pomcp_jax.search import search
 
 
@@ -46,17 +48,48 @@ def root_search_fn(domain, config: PlannerConfig, seed: int = 0):
     return fn
 
 
+def batched_search_fn(domain, config, lanes: int, batch: int = 64):
+    """(jitted `() -> num_nodes[batch]`) `batch` root searches of `batch` instances, `lanes`
+    vmapped at a time."""
+    config = config.validate(domain)
+
+    key = rng.key(0)
+    instances = sample_instances(domain, key, jnp.arange(batch))
+
+    def one(args):
+        k, instance = args
+        state = domain.sample_state(rng.fold_in(k, 1), instance)
+        particles = domain.initial_belief(rng.fold_in(k, 2), instance, config.num_particles)
+        return search(k, domain, config, instance, particles, state,
+                      domain.initial_summary(instance)).num_nodes
+
+    keys = jax.vmap(rng.fold_in, in_axes=(None, 0))(key, jnp.arange(batch))
+    if lanes == 1:  # as the CPU episode runner does: a plain map, no size-1 vmap
+        return jax.jit(lambda: jax.lax.map(one, (keys, instances)))
+    return jax.jit(lambda: jax.lax.map(one, (keys, instances), batch_size=lanes))
+
+
 def compile_and_best(fn, *args, repeats: int = 3) -> tuple[float, float]:
     """(compile seconds, best run seconds over `repeats`) of a jitted function."""
+    compiled, compile_s = compile_timed(fn, *args)
+    return compile_s, best_run(compiled, *args, repeats=repeats)
+
+
+def compile_timed(fn, *args):
+    """(the compiled executable of a jitted function for `args`, compile seconds)."""
     t0 = time.perf_counter()
     compiled = fn.lower(*args).compile()
-    compile_s = time.perf_counter() - t0
+    return compiled, time.perf_counter() - t0
+
+
+def best_run(compiled, *args, repeats: int = 3) -> float:
+    """The best of `repeats` run seconds of a compiled executable."""
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
         jax.block_until_ready(compiled(*args))
         best = min(best, time.perf_counter() - t0)
-    return compile_s, best
+    return best
 
 
 def peak_rss_mib() -> float:

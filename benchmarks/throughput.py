@@ -16,6 +16,7 @@ import functools
 import jax
 import jax.numpy as jnp
 from _timing import (
+    batched_search_fn,
     compile_and_best,
     first_step,
     paper_12x4,
@@ -26,28 +27,7 @@ from _timing import (
 
 from pomcp_jax import belief, rng
 from pomcp_jax.config import PlannerConfig
-from pomcp_jax.search import rollout, search
-
-
-def batched_search_fn(domain, config, lanes: int, batch: int = 64):
-    """64 root searches of 64 instances, `lanes` vmapped at a time."""
-    config = config.validate(domain)
-    from pomcp_jax.episode import sample_instances
-
-    key = rng.key(0)
-    instances = sample_instances(domain, key, jnp.arange(batch))
-
-    def one(args):
-        k, instance = args
-        state = domain.sample_state(rng.fold_in(k, 1), instance)
-        particles = domain.initial_belief(rng.fold_in(k, 2), instance, config.num_particles)
-        return search(k, domain, config, instance, particles, state,
-                      domain.initial_summary(instance)).num_nodes
-
-    keys = jax.vmap(rng.fold_in, in_axes=(None, 0))(key, jnp.arange(batch))
-    if lanes == 1:  # as the CPU episode runner does: a plain map, no size-1 vmap
-        return jax.jit(lambda: jax.lax.map(one, (keys, instances)))
-    return jax.jit(lambda: jax.lax.map(one, (keys, instances), batch_size=lanes))
+from pomcp_jax.search import rollout
 
 
 def particle_update_fn(domain, num: int):

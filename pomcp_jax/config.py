@@ -145,6 +145,9 @@ class PlannerConfig:
       rules: the rule prior (required for tree_knowledge="rules").
       max_depth: simulation horizon (tree + rollout steps); None means domain.max_steps.
       record_features: keep the root features of every real step in the episode record.
+      sim_batch: simulations run together within one tree (`pomcp_jax.search`): K descents
+        under a virtual loss, then their K rollouts vmapped; 1 is sequential POMCP. Must
+        divide num_simulations.
     """
 
     num_simulations: int = 4096
@@ -159,12 +162,18 @@ class PlannerConfig:
     rules: RulePrior | None = None
     max_depth: int | None = None
     record_features: bool = False
+    sim_batch: int = 1
 
     def validate(self, domain: Domain) -> PlannerConfig:
         """Returns the config with defaults resolved for `domain`; raises ValueError."""
         _refuse_in_worker_bootstrap()
         if self.num_simulations < 1:
             raise ValueError(f"simulations must be >= 1, got {self.num_simulations}")
+        if self.sim_batch < 1:
+            raise ValueError(f"sim batch must be >= 1, got {self.sim_batch}")
+        if self.num_simulations % self.sim_batch:
+            raise ValueError(f"sim batch {self.sim_batch} must divide the simulations "
+                             f"({self.num_simulations})")
         if self.num_particles is not None and self.num_particles < 1:
             raise ValueError(f"particles must be >= 1, got {self.num_particles}")
         if self.tree_knowledge not in TREE_KNOWLEDGE:

@@ -21,6 +21,8 @@ def estimate(domain, config, batch: int = 1) -> list[tuple[str, int]]:
     nodes = config.num_simulations + 1
     a, o = domain.num_actions, domain.num_observations
     per_episode = nodes * a * (4 + 4 + 1) + nodes * a * o * 4 + nodes * 4
+    if config.sim_batch > 1:
+        per_episode += nodes * a * 4  # the virtual loss of the pending descents
     if config.needs_node_summaries:
         per_episode += nodes * 4 * max(a, 8)  # a summary of a few floats per entity
     particles = config.num_particles or config.num_simulations

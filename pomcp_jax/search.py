@@ -5,9 +5,17 @@ Each simulation samples a particle, descends the tree by UCB1 until it leaves it
 with the rollout knowledge, and backs the discounted return up the path. When the knowledge
 needs beliefs below the root, every node keeps its belief summary (`Domain.update_summary` of
 its parent's), so a new node computes its features and prior without a particle set of its own.
+
+With `PlannerConfig.sim_batch` K > 1 the simulations run K at a time within the one tree: K
+descents one after another, each expanding its leaf at once and leaving a virtual loss on its
+path (`tree.with_pending`) so the next ones spread over the tree, then the K rollouts vmapped
+and the K backups. The rollouts, the bulk of a simulation, are then one batched computation,
+which is what an accelerator needs to be worth using for a single tree.
 """
 
 from __future__ import annotations
+
+import functools
 
 import chex
 import jax
@@ -17,14 +25,24 @@ from pomcp_jax import prior, rng
 from pomcp_jax.action_selection import descend_action
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain, Instance, State, Summary
-from pomcp_jax.tree import UNVISITED, Tree, add_root, backup, empty_tree, expand
+from pomcp_jax.tree import (
+    UNVISITED,
+    Tree,
+    add_pending,
+    add_root,
+    backup,
+    empty_tree,
+    expand,
+    with_pending,
+)
 
 
 @chex.dataclass(frozen=True)
 class _Descent:
-    # Both carried unchanged: closed over, XLA would copy them every simulation.
+    # Carried unchanged: closed over, XLA would copy them every simulation.
     tree: Tree
     summaries: Summary | None  # leading axis N: the belief summary of each node
+    pending: jax.Array | None  # float32[N, A] descents not yet backed up (sim_batch > 1)
     state: State
     parent_state: State  # the state the last edge was taken from
     node: jax.Array  # the node whose edge was taken last
@@ -63,10 +81,19 @@ def search(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instan
         summaries = jax.tree_util.tree_map(
             lambda x: jnp.zeros((capacity,) + x.shape, x.dtype).at[0].set(x), root_summary)
 
-    def one(i, carry):
-        return simulate(rng.fold_in(key, i), *carry, domain, config, instance, particles)
+    batch = config.sim_batch
+    if batch == 1:
+        def one(i, carry):
+            return simulate(rng.fold_in(key, i), *carry, domain, config, instance, particles)
 
-    return jax.lax.fori_loop(0, config.num_simulations, one, (tree, summaries))[0]
+        return jax.lax.fori_loop(0, config.num_simulations, one, (tree, summaries))[0]
+
+    def several(i, carry):
+        return simulate_batch(key, i * batch, *carry, domain, config, instance, particles)
+
+    pending = jnp.zeros_like(tree.visits)
+    return jax.lax.fori_loop(0, config.num_simulations // batch, several,
+                             (tree, summaries, pending))[0]
 
 
 def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain,
@@ -78,6 +105,68 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     when neither the tree nor the rollout knowledge needs one.
     """
     k_pick, k_tree, k_roll = rng.split(key, 3)
+    tree, summaries, leaf, summary, skip = _descend_and_expand(
+        k_pick, k_tree, tree, summaries, None, domain, config, instance, particles)
+    # Never true (visit counts are >= 0), but read after the expansion: so the new node's
+    # prior, which reads the leaf state, is computed before the rollout updates that state
+    # in place; otherwise XLA copies the leaf state for the rollout every simulation.
+    after_expansion = jnp.isnan(tree.visits[leaf.tree.num_nodes, 0])
+    leaf_return = rollout(k_roll, domain, config, instance, leaf.state, summary, leaf.depth,
+                          skip | after_expansion)
+    tree = backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
+                  domain.discount)
+    return tree, summaries
+
+
+def simulate_batch(key: rng.Key, first: jax.Array, tree: Tree, summaries: Summary | None,
+                   pending: jax.Array, domain: Domain, config: PlannerConfig,
+                   instance: Instance, particles: State
+                   ) -> tuple[Tree, Summary | None, jax.Array]:
+    """Simulations first .. first + K - 1 (K = config.sim_batch) of one unbatched tree.
+
+    The K descents run one after another: each expands its own leaf before the next starts,
+    so no edge gets two nodes and a later descent that takes the same edge goes on below it,
+    and each adds its path to `pending` (float32[N, A], all zeros between calls), the virtual
+    loss the later descents see. Then the K rollouts run vmapped and the K paths are backed
+    up, which empties `pending` again. Returns (tree, summaries, pending).
+    """
+    def descend_one(carry, j):
+        tree, summaries, pending = carry
+        k_pick, k_tree, k_roll = rng.split(rng.fold_in(key, first + j), 3)
+        tree, summaries, leaf, summary, skip = _descend_and_expand(
+            k_pick, k_tree, tree, summaries, pending, domain, config, instance, particles)
+        pending = add_pending(pending, leaf.nodes, leaf.actions, leaf.depth, 1.0)
+        path = (leaf.nodes, leaf.actions, leaf.rewards, leaf.depth)
+        return (tree, summaries, pending), (k_roll, leaf.state, summary, skip, path)
+
+    (tree, summaries, pending), (k_roll, states, leaf_summaries, skip, paths) = jax.lax.scan(
+        descend_one, (tree, summaries, pending), jnp.arange(config.sim_batch))
+    nodes, actions, rewards, depths = paths
+    roll = functools.partial(rollout, domain=domain, config=config, instance=instance)
+    returns = jax.vmap(lambda k, s, m, d, x: roll(k, state=s, summary=m, depth=d, skip=x))(
+        k_roll, states, leaf_summaries, depths, skip)
+
+    def back(j, c):
+        tree, pending = c
+        tree = backup(tree, nodes[j], actions[j], rewards[j], depths[j], returns[j],
+                      domain.discount)
+        return tree, add_pending(pending, nodes[j], actions[j], depths[j], -1.0)
+
+    tree, pending = jax.lax.fori_loop(0, config.sim_batch, back, (tree, pending))
+    return tree, summaries, pending
+
+
+def _descend_and_expand(k_pick: rng.Key, k_tree: rng.Key, tree: Tree,
+                        summaries: Summary | None, pending: jax.Array | None, domain: Domain,
+                        config: PlannerConfig, instance: Instance, particles: State
+                        ) -> tuple[Tree, Summary | None, _Descent, Summary | None, jax.Array]:
+    """Samples a particle, descends by the tree policy and adds the leaf's node.
+
+    `pending` (float32[N, A] or None): the virtual loss of descents not yet backed up.
+    Returns (tree, summaries, the leaf, its belief summary (None unless summaries are kept),
+    whether the rollout is skipped: a terminal leaf, or one at an edge that already had a
+    node (the depth horizon)).
+    """
     num_particles = jax.tree_util.tree_leaves(particles)[0].shape[0]
     pick = rng.randint(k_pick, 0, num_particles)
     state = jax.tree_util.tree_map(lambda x: x[pick], particles)
@@ -85,8 +174,8 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     zero = jnp.zeros((), jnp.int32)
 
     start = _Descent(
-        tree=tree, summaries=summaries, state=state, parent_state=state, node=zero,
-        action=zero, obs=zero, child=zero, done=jnp.zeros((), bool), depth=zero,
+        tree=tree, summaries=summaries, pending=pending, state=state, parent_state=state,
+        node=zero, action=zero, obs=zero, child=zero, done=jnp.zeros((), bool), depth=zero,
         nodes=jnp.zeros((depth_limit,), jnp.int32),
         actions=jnp.zeros((depth_limit,), jnp.int32),
         rewards=jnp.zeros((depth_limit,), jnp.float32), keys=_step_keys(k_tree, zero),
@@ -98,13 +187,17 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
     def descend(d: _Descent) -> _Descent:
         node = jnp.where(d.depth == 0, 0, d.child)
         allowed = prior.allowed_actions(domain, config.tree_knowledge, d.state, instance)
-        action = descend_action(d.keys[0], d.tree, node, allowed, config.exploration,
+        if d.pending is None:
+            view, row = d.tree, node
+        else:
+            view, row = with_pending(d.tree, d.pending, node), 0
+        action = descend_action(d.keys[0], view, row, allowed, config.exploration,
                                 config.prior_form, config.prior_count)
         state, obs, reward, done = domain.step(d.keys[1], d.state, action, instance)
         return _Descent(
-            tree=d.tree, summaries=d.summaries, state=state, parent_state=d.state, node=node,
-            action=action, obs=obs, child=d.tree.children[node, action, obs], done=done,
-            depth=d.depth + 1,
+            tree=d.tree, summaries=d.summaries, pending=d.pending, state=state,
+            parent_state=d.state, node=node, action=action, obs=obs,
+            child=d.tree.children[node, action, obs], done=done, depth=d.depth + 1,
             nodes=d.nodes.at[d.depth].set(node), actions=d.actions.at[d.depth].set(action),
             rewards=d.rewards.at[d.depth].set(reward), keys=_step_keys(k_tree, d.depth + 1),
         )
@@ -118,15 +211,7 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
                                               leaf.depth)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, *config.pseudo_visits,
                   is_new)
-    # Never true (visit counts are >= 0), but read after the expansion: so the new node's
-    # prior, which reads the leaf state, is computed before the rollout updates that state
-    # in place; otherwise XLA copies the leaf state for the rollout every simulation.
-    after_expansion = jnp.isnan(tree.visits[leaf.tree.num_nodes, 0])
-    leaf_return = rollout(k_roll, domain, config, instance, leaf.state, summary, leaf.depth,
-                          leaf.done | ~is_new | after_expansion)
-    tree = backup(tree, leaf.nodes, leaf.actions, leaf.rewards, leaf.depth, leaf_return,
-                  domain.discount)
-    return tree, summaries
+    return tree, summaries, leaf, summary, leaf.done | ~is_new
 
 
 def _step_keys(key: rng.Key, depth: jax.Array) -> jax.Array:

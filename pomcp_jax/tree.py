@@ -123,6 +123,52 @@ def q_values(tree: Tree, node: jax.Array) -> jax.Array:
     return jnp.where(n > 0, tree.return_sum[node] / jnp.maximum(n, 1e-9), 0.0)
 
 
+def with_pending(tree: Tree, pending: jax.Array, node: jax.Array) -> Tree:
+    """A one-node tree: `node`'s row with its pending descents counted as visits.
+
+    The virtual loss of batched simulations (`search.simulate_batch`): each descent not yet
+    backed up counts as a visit of the edge it took, at the edge's current mean value, so
+    the exploration bonus of that edge and of its node shrinks while V(ha) stays what the
+    search knows (the unobserved-samples count of Liu et al., 2020). A loss valued at a
+    fixed bad return would need a scale per domain; this one needs none.
+
+    Args:
+      pending: float32[N, A] the descents taken through each edge and not yet backed up.
+
+    Returns:
+      A Tree of capacity 1 whose node 0 is the view of `node`, for the tree policy.
+    """
+    n, extra = tree.visits[node], pending[node]
+    return Tree(
+        visits=(n + extra)[None],
+        return_sum=(tree.return_sum[node] + extra * q_values(tree, node))[None],
+        node_visits=(tree.node_visits[node] + _row_sum(extra).astype(jnp.int32))[None],
+        children=tree.children[node][None],
+        prior_mask=tree.prior_mask[node][None],
+        num_nodes=jnp.ones((), jnp.int32),
+    )
+
+
+def _row_sum(row: jax.Array) -> jax.Array:
+    """The sum of a small static vector as a chain of scalar adds: inside a loop, a reduction
+    is a kernel of its own and keeps XLA:CPU from compiling the loop whole."""
+    return functools.reduce(jnp.add, [row[i] for i in range(row.shape[0])])
+
+
+def add_pending(pending: jax.Array, nodes: jax.Array, actions: jax.Array, length: jax.Array,
+                amount: float) -> jax.Array:
+    """`pending` (float32[N, A]) plus `amount` on each of the `length` used edges of a path
+    (`nodes`, `actions`: int32[D]).
+
+    A loop of scalar adds, as `backup`'s: XLA:CPU compiles a loop that holds a scatter as
+    per-iteration kernels, and one scatter over the path made a batched search 7x slower.
+    """
+    def add(d, p):
+        return p.at[nodes[d], actions[d]].add(amount)
+
+    return jax.lax.fori_loop(0, length, add, pending)
+
+
 def backup(tree: Tree, nodes: jax.Array, actions: jax.Array, rewards: jax.Array,
            length: jax.Array, leaf_return: jax.Array, discount: float) -> Tree:
     """Adds one simulation's discounted returns to the edges of its path.

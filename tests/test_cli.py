@@ -57,6 +57,8 @@ def test_domains_lists_every_domain(capsys):
     (["run", "--domain", "rocksample", "--tree-knowledge", "rules", "--rules", "missing.lp"],
      "rules file not found"),
     (["run", "--domain", "tiger", "--episodes", "0"], "episodes must be >= 1"),
+    (["run", "--domain", "tiger", "--sim-batch", "0"], "--sim-batch must be >= 1"),
+    (["compare", "--sims", "64", "--sim-batch", "3"], "must divide the simulations"),
 ])
 def test_impossible_options_are_one_line_errors(argv, message, capsys):
     assert cli.main(argv + ["--no-progress"]) == 2

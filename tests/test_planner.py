@@ -8,13 +8,13 @@ import subprocess
 import sys
 import textwrap
 import time
-from typing import ClassVar
 
 import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from planner_helpers import Bandit, root_search
 
 import domains
 from pomcp_jax import belief, rng
@@ -38,91 +38,15 @@ TIGER = domains.make("tiger")
 ROCKS = domains.make("rocksample", layout="paper-12x4")
 
 
-@chex.dataclass(frozen=True)
-class ArmState:
-    done: jax.Array
-
-
-@dataclasses.dataclass(frozen=True)
-class Bandit:
-    """A one-step problem: arm i pays `payout[i]` (plus noise) and ends the episode."""
-
-    name: ClassVar[str] = "bandit"
-    payout: tuple[float, ...] = (0.0, 1.0, 3.0, 2.0)
-    noise: float = 1.0
-    num_observations: ClassVar[int] = 1
-    discount: ClassVar[float] = 1.0
-    reward_range: ClassVar[float] = 4.0
-    max_steps: ClassVar[int] = 1
-    signature: ClassVar = None
-
-    @property
-    def num_actions(self):
-        return len(self.payout)
-
-    @property
-    def action_names(self):
-        return tuple(f"arm{i}" for i in range(self.num_actions))
-
-    def sample_instance(self, key):
-        return ArmState(done=jnp.zeros((), bool))
-
-    def sample_state(self, key, instance):
-        return ArmState(done=jnp.zeros((), bool))
-
-    def initial_belief(self, key, instance, n):
-        return ArmState(done=jnp.zeros((n,), bool))
-
-    def initial_summary(self, instance):
-        return jnp.zeros(())
-
-    def step(self, key, state, action, instance):
-        reward = jnp.asarray(self.payout)[action] + self.noise * (rng.uniform(key) - 0.5)
-        return ArmState(done=jnp.ones((), bool)), jnp.zeros((), jnp.int32), reward, True
-
-    def obs_likelihood(self, state, action, obs, instance):
-        return jnp.ones(())
-
-    def legal_actions(self, state, instance):
-        return jnp.ones((self.num_actions,), bool)
-
-    def preferred_actions(self, state, summary, instance):
-        return self.legal_actions(state, instance)
-
-    def update_summary(self, summary, state, action, obs, instance):
-        return summary
-
-    def summary_from_particles(self, particles, summary, instance):
-        return summary
-
-    def sample_from_summary(self, key, summary, state, instance, n):
-        return self.initial_belief(key, None, n)
-
-    def features(self, summary, state, instance):
-        return {}
-
-
-def _root_search(domain, config, seed=0, particles=None):
-    config = config.validate(domain)
-    key = rng.key(seed)
-    instance = domain.sample_instance(key)
-    state = domain.sample_state(rng.fold_in(key, 1), instance)
-    if particles is None:
-        particles = domain.initial_belief(rng.fold_in(key, 2), instance, config.num_particles)
-    summary = domain.initial_summary(instance)
-    return jax.jit(lambda k: search(k, domain, config, instance, particles, state, summary))(
-        rng.fold_in(key, 3))
-
-
 def test_tiger_tree_has_one_node_per_simulation_and_root_visits_sum_to_simulations():
-    tree = _root_search(TIGER, PlannerConfig(num_simulations=300))
+    tree = root_search(TIGER, PlannerConfig(num_simulations=300))
     assert int(tree.num_nodes) == 301
     assert int(tree.node_visits[0]) == 300
     assert float(tree.visits[0].sum()) == 300.0
 
 
 def test_no_edge_is_written_twice():
-    tree = _root_search(ROCKS, PlannerConfig(num_simulations=500))
+    tree = root_search(ROCKS, PlannerConfig(num_simulations=500))
     children = np.asarray(tree.children).ravel()
     linked = children[children != UNVISITED]
     assert len(linked) == len(set(linked)) == int(tree.num_nodes) - 1
@@ -130,7 +54,7 @@ def test_no_edge_is_written_twice():
 
 
 def test_node_visits_equal_the_visits_of_their_incoming_edge():
-    tree = _root_search(ROCKS, PlannerConfig(num_simulations=400))
+    tree = root_search(ROCKS, PlannerConfig(num_simulations=400))
     children = np.asarray(tree.children)
     visits = np.asarray(tree.visits)
     node_visits = np.asarray(tree.node_visits)
@@ -175,7 +99,7 @@ def test_ucb_score_follows_the_formula():
 
 def test_one_step_problem_finds_the_best_arm():
     bandit = Bandit()
-    tree = _root_search(bandit, PlannerConfig(num_simulations=400))
+    tree = root_search(bandit, PlannerConfig(num_simulations=400))
     q = np.asarray(q_values(tree, 0))
     assert int(best_action(rng.key(0), tree, jnp.ones(4, bool))) == 2
     np.testing.assert_allclose(q, bandit.payout, atol=0.35)
@@ -272,7 +196,7 @@ def test_rule_prior_sits_exactly_where_the_mask_says():
         checks = features["guess"] <= 50
         return jnp.concatenate([jnp.array([False, True, False, False, False]), checks])
 
-    tree = _root_search(ROCKS, _rules_config(mask))
+    tree = root_search(ROCKS, _rules_config(mask))
     prior = np.asarray(tree.prior_mask)
     children = np.asarray(tree.children)
     assert prior[0].tolist() == [False, True, False, False, False, True, True, True, True]
@@ -302,7 +226,7 @@ def test_every_node_prior_follows_the_exact_belief_along_its_path():
                                 features["guess"] <= 50])
 
     config = _rules_config(mask, num_particles=300)
-    tree = _root_search(ROCKS, config)
+    tree = root_search(ROCKS, config)
     key = rng.key(0)
     instance = ROCKS.sample_instance(key)
     root = ROCKS.sample_state(rng.fold_in(key, 1), instance)
@@ -330,7 +254,7 @@ def test_prior_counts_and_values_start_suggested_actions_only():
         return jnp.array([True] + [False] * 8)
 
     config = dataclasses.replace(_rules_config(mask, max_depth=1), num_simulations=1)
-    tree = _root_search(ROCKS, config)
+    tree = root_search(ROCKS, config)
     visits = np.asarray(tree.visits[0])
     sums = np.asarray(tree.return_sum[0])
     # North starts at N = 7, sum 7 * 3; the one simulation tried an unvisited action (N = 0

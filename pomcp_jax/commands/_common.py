@@ -62,6 +62,15 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     add_prior_arguments(g)
     g.add_argument("--exploration", type=float, help="UCB constant c (default: reward range)")
     g.add_argument("--max-depth", type=int, help="simulation horizon (default: domain's)")
+    add_sim_batch_argument(g)
+
+
+def add_sim_batch_argument(group) -> None:
+    group.add_argument(
+        "--sim-batch", type=int, default=1, metavar="K",
+        help="simulations run together within one tree: K descents under a virtual loss, "
+             "then their K rollouts vmapped (1: sequential POMCP, the default; must divide "
+             "--sims)")
 
 
 def add_prior_arguments(group) -> None:
@@ -160,7 +169,8 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
                                                             "legal"),
         exploration=args.exploration, prior_form=args.prior_form,
         prior_count=args.prior_count, prior_value=args.prior_value,
-        prior_depth=args.prior_depth, rules=rules, max_depth=args.max_depth, **overrides)
+        prior_depth=args.prior_depth, rules=rules, max_depth=args.max_depth,
+        sim_batch=args.sim_batch, **overrides)
     return checked(config.validate(domain), domain, getattr(args, "batch", None))
 
 
@@ -179,8 +189,8 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 
 # flag -> (smallest allowed value, largest or None); checked for every command that has it
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
-               "sims": (1, None), "particles": (1, None), "batch": (1, None),
-               "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "sims": (1, None), "particles": (1, None), "sim_batch": (1, None),
+               "batch": (1, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
                "size": (1, None), "rocks": (1, None)}
 _FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency")
 _OUTPUT_FILES = ("json",)

@@ -12,6 +12,7 @@ from pomcp_jax.commands._common import (
     add_prior_arguments,
     add_rules_arguments,
     add_run_arguments,
+    add_sim_batch_argument,
     checked,
     consts_from_args,
     rule_prior,
@@ -31,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_rules_arguments(parser)
     parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
     add_prior_arguments(parser)
+    add_sim_batch_argument(parser)
     parser.add_argument("--json", metavar="OUT", help="also write both summaries as JSON")
 
 
@@ -43,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
         args.layout = "paper-12x4"
     domain = domain_from_args(args)
     rules_path = args.rules or f"rules/{domain.name}_paper.lp"
-    legal = PlannerConfig(num_simulations=args.sims)
+    legal = PlannerConfig(num_simulations=args.sims, sim_batch=args.sim_batch)
     prior = rule_prior(rules_path, domain, consts=consts_from_args(args),
                        verify=not args.no_verify)
     rules = dataclasses.replace(
