@@ -54,8 +54,9 @@ def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
     assert optimum(R.merge_identical(p)) == best
     costs = all_costs(p)
     for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
-        kept = p.take(B.eliminate(p, incumbent))
-        assert min(optimum(kept), incumbent) == best
+        for bounds in (B.member_bounds, B.relative_bounds):
+            kept = p.take(B.eliminate(p, incumbent, bounds=bounds)[0])
+            assert min(optimum(kept), incumbent) == best
     undominated = p.take(~R.dominated(p, np.arange(p.size)))
     assert optimum(undominated) == best
 
@@ -73,7 +74,8 @@ def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
     p = random_problem(seed, 1 + seed % 3)
     costs = all_costs(p)
     members = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
-    for lb in (B.simple_bounds(p), B.member_bounds(p)):
+    for lb in (B.simple_bounds(p), B.member_bounds(p), B.relative_bounds(p),
+               B.relative_bounds(p, int(costs.min()) + 3, block=2)):
         for r in range(p.size):
             assert lb[r] <= costs[members[:, r] == 1].min()
     assert B.threshold_bound(p) <= costs[1:].min()

@@ -11,7 +11,17 @@ r violates and U(γ) = the union of good[t] over the candidates with g(t) <= γ:
   bound is the minimum over γ);
 * an H containing r either has no rule with g above g(r): it pays P * g(r), loses the
   positives r violates and every positive outside U(g(r)); or it has one: then it pays
-  P * T(γ) for some γ > g(r) and another rule's length.
+  P * T(γ) for some γ > g(r) and another rule's length;
+* relative to r (`relative_bounds`): the cheapest H containing r, H_r, either is {r} or
+  holds other rules, and each of those, t, pays for itself (dropping t from H_r costs no
+  less): P * w(fresh_r(t)) >= len(t), fresh_r(t) = the positives t derives that r neither
+  derives nor violates. With g_r(t) = the counterexample weight t violates and r does not
+  and U_r(γ) = the union of good[t] over the candidates that pay beside r with
+  g_r(t) <= γ, such an H_r whose largest g_r is γ pays len(r) + another rule's length +
+  P * (w(bad[r]) + γ + w(the positives r neither derives nor violates, outside U_r(γ))).
+  Rules that specialise r add no counterexample to it (g_r = 0) and few fresh positives,
+  so U_r(γ) is far smaller than U(γ) and the bound far larger; it costs R^2 E (matrix
+  products) where the others cost R E.
 
 `tests/test_learn_reduce.py` checks each against brute force.
 """
@@ -54,9 +64,10 @@ def threshold_bound(p: Problem) -> int:
     return int((p.constant + shortest + p.penalty * t).min())
 
 
-def member_bounds(p: Problem) -> np.ndarray:
+def member_bounds(p: Problem, incumbent: int | None = None) -> np.ndarray:
     """int64[R]: for each candidate r, a lower bound on f(H) over every H of p's candidates
-    that contains r (the larger of the first and the third bound of the module docstring)."""
+    that contains r (the larger of the first and the third bound of the module docstring;
+    `incumbent` is not needed: it is there for `eliminate`)."""
     if not p.size:
         return np.zeros(0, np.int64)
     g, _, end, union, t = _levels(p)
@@ -70,15 +81,74 @@ def member_bounds(p: Problem) -> np.ndarray:
     return np.maximum(simple_bounds(p), split)
 
 
-def eliminate(p: Problem, incumbent: int, keep=()) -> np.ndarray:
-    """Indices of the candidates that may be in a hypothesis cheaper than `incumbent`
-    (and `keep`), the bound rule applied until nothing changes: with fewer candidates
-    U shrinks and the bounds of the others rise."""
+def single_costs(p: Problem) -> np.ndarray:
+    """int64[R]: f({r}) for every candidate (one rule alone)."""
+    cex = pack(~p.positive)[None, :]
+    wpos = int(p.weight[p.positive].sum())
+    return (p.constant + p.length
+            + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
+
+
+def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
+                    ) -> np.ndarray:
+    """int64[R]: for each candidate r, a lower bound on f(H) over every H of p's candidates
+    that contains r: the larger of `member_bounds` and the bound relative to r (module
+    docstring), the latter the smaller of f({r}) and the bound with other rules.
+
+    γ is taken in levels 0, 1, 2, 4, ...: for γ in (l', l] the bound uses γ >= l' + 1 and
+    U_r(l) ⊇ U_r(γ), so it stays a bound; levels stop where γ alone lifts every candidate
+    to `incumbent` (all of them when it is None). Rows of r go in blocks: [block, R]
+    matrices, in float32 where every sum of weights is an integer below 2^24 (exact in any
+    order, so the same on every machine), else float64."""
+    if not p.size:
+        return np.zeros(0, np.int64)
+    good, bad = p.unpacked()
+    neg, positive = ~p.positive, p.positive
+    real = np.float32 if int(p.weight.sum()) < 2 ** 24 else np.float64
+    w = p.weight.astype(real)
+    violates = bad[:, neg].astype(real)  # [R, N]
+    weighted = violates * w[neg]
+    g = weighted.sum(1)  # g(t), counterexample weight
+    derives = good[:, positive].astype(real)  # [R, Q]
+    rest = ~(good | bad)[:, positive]  # positives r neither derives nor violates
+    base = (p.constant + p.length + int(p.length.min())
+            + p.penalty * p.weighted(p.bad))  # [R]
+    top = int(g.max(initial=0)) if incumbent is None else max(
+        0, int(-(-(incumbent - int(base.min())) // p.penalty)))
+    levels = [0] + [1 << k for k in range(max(top, 1).bit_length() + 1)]
+    relative = np.empty(p.size, np.int64)
+    for start in range(0, p.size, block):
+        stop = min(start + block, p.size)
+        # g_r(t) for the block's r: g(t) minus the weight r violates too
+        added = g[None, :] - violates[start:stop] @ weighted.T  # [b, R]
+        # each other rule t of H_r pays for itself: P * (the positives only t derives) >=
+        # len(t), and beside r those are at most the ones of r's rest t derives
+        fresh = (rest[start:stop].astype(real) * w[positive]) @ derives.T  # [b, R]
+        added[p.penalty * fresh < p.length[None, :]] = np.inf
+        floor = np.full(stop - start, np.inf)
+        below = -1
+        for level in levels:
+            covered = ((added <= level).astype(real) @ derives) > 0  # U_r(level)
+            lost = (rest[start:stop] & ~covered).astype(real) @ w[positive]
+            floor = np.minimum(floor, below + 1 + lost)
+            below = level
+        relative[start:stop] = np.minimum(floor, below + 1).astype(np.int64)
+    with_others = base + p.penalty * relative
+    return np.maximum(member_bounds(p), np.minimum(single_costs(p), with_others))
+
+
+def eliminate(p: Problem, incumbent: int, keep=(), bounds=member_bounds
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, lower): indices of the candidates that may be in a hypothesis cheaper than
+    `incumbent` (and `keep`), the bound rule (`bounds(problem, incumbent)`: `member_bounds`
+    or `relative_bounds`) applied until nothing changes (with fewer candidates the unions
+    shrink and the bounds of the others rise), and their bounds int64[len(rows)]."""
     rows = np.arange(p.size)
+    lb = np.zeros(0, np.int64)
     while len(rows):
-        lb = member_bounds(p.take(rows))
+        lb = bounds(p.take(rows), incumbent)
         ok = (lb < incumbent) | np.isin(rows, keep)
         if ok.all():
             break
-        rows = rows[ok]
-    return rows
+        rows, lb = rows[ok], lb[ok]
+    return rows, lb

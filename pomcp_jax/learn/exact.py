@@ -3,8 +3,9 @@
 No candidate is left out because of its rank. The exact reductions of `reduce` run first;
 then a known hypothesis (greedy + local search over the best single rules) gives a cost F,
 and every candidate whose lower bound over all hypotheses containing it reaches F is out
-(`bounds.eliminate`, to a fixpoint), and so is every candidate that a stronger one
-dominates (where few are left). clingo then solves a *pool* of the best single rules
+(`bounds.eliminate`, to a fixpoint: first the bounds that cost R E, then, where the
+problem is small enough, the ones relative to each candidate, R^2 E), and so is every
+candidate that a stronger one dominates (where few are left). clingo then solves a *pool* of the best single rules
 (quick: a better known hypothesis, and the proof where little is left), then one of
 everything left, each warm-started from the best hypothesis so far. The optimum is proven
 when clingo exhausts a pool that holds every candidate still left: any cheaper H would have
@@ -12,11 +13,13 @@ to use a candidate outside it.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
-    bound = min(F, max(threshold bound, min(pool bound, min over the rest of their bounds)))
+    bound = min(F, max(threshold bound, min(pool bound, min over the rest of their bounds),
+                       min(f(empty H), min over everything left of its bound)))
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
-optimum when it finished), the rest are the candidates left outside the pool and the
-threshold bound is `bounds.threshold_bound`. gap = F - bound.
+optimum when it finished), the rest are the candidates left outside the pool, the
+threshold bound is `bounds.threshold_bound` and a candidate's bound is the one that kept it
+(`bounds.member_bounds`, or `bounds.relative_bounds` where they ran). gap = F - bound.
 """
 
 from __future__ import annotations
@@ -29,7 +32,6 @@ import numpy as np
 from pomcp_jax.learn import bounds as B
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
-from pomcp_jax.learn.coverage import pack
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,24 +57,18 @@ class Proof:
         return self.cost - self.bound
 
 
-def single_costs(p: R.Problem) -> np.ndarray:
-    """int64[R]: f({r}) for every candidate (one rule alone)."""
-    cex = pack(~p.positive)[None, :]
-    wpos = int(p.weight[p.positive].sum())
-    return (p.constant + p.length
-            + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
-
-
 @dataclasses.dataclass(frozen=True)
 class Prepared:
     """A head after the reductions and the bound, before the search.
 
     p: the paying, distinct candidates (rows index p); rows: the rows still left (bound
-    and dominance); order: those rows, best single rule first; best/cost: the known
+    and dominance); lower: int64[left] a lower bound on f(H) over every H of the rows left
+    that holds each row; order: those rows, best single rule first; best/cost: the known
     hypothesis (rows of p) and its f."""
 
     p: R.Problem
     rows: np.ndarray
+    lower: np.ndarray
     order: np.ndarray
     best: tuple[int, ...]
     cost: int
@@ -85,14 +81,17 @@ class Prepared:
 
 
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
-            anchors: int = 64, max_dominance: int = 2048) -> Prepared:
+            anchors: int = 64, max_dominance: int = 2048,
+            relative_cells: int = 20_000_000_000) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
     issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
     fewer where pool x examples would pass `greedy_cells` (greedy scans bool[pool, E]).
-    Dominance by the `anchors` strongest candidates is checked only when at most
-    `max_dominance` candidates are left (a proof is then within reach; it costs R W per
-    anchor)."""
+    The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow the
+    cheap ones where left^2 x examples is at most `relative_cells` (a fixed size, not the
+    clock, so that the result does not depend on the machine's load). Dominance by the
+    `anchors` strongest candidates is checked only when at most `max_dominance`
+    candidates are left (a proof is then within reach; it costs R W per anchor)."""
     t0 = time.perf_counter()
     sizes = {"candidates": p.size}
     p = R.drop_unpaying(p)
@@ -103,28 +102,34 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     empty = p.cost(())
     if not p.size:
         sizes["left"] = 0
-        return Prepared(p, np.zeros(0, np.int64), np.zeros(0, np.int64), (), empty, sizes,
-                        {**seconds, "bound": 0.0})
+        none = np.zeros(0, np.int64)
+        return Prepared(p, none, none, none, (), empty, sizes, {**seconds, "bound": 0.0})
     # a known hypothesis: greedy (+ local search) over the best single rules
     t1 = time.perf_counter()
-    single = single_costs(p)
+    single = B.single_costs(p)
     pool = max(64, min(greedy_pool, greedy_cells // max(len(p.weight), 1)))
     top = np.argsort(single, kind="stable")[:pool]
     good, bad = p.take(top).unpacked()
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
     best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
-    # the bound rule, then dominance by the strongest candidates (the known rules stay)
-    rows = B.eliminate(p, cost, keep=best)
+    # the bound rule (cheap bounds, then relative ones), then dominance by the
+    # strongest candidates (the known rules stay)
+    rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
+    if len(rows) ** 2 * len(p.weight) <= relative_cells:
+        kept, lower = B.eliminate(p.take(rows), cost, np.flatnonzero(np.isin(rows, best)),
+                                  B.relative_bounds)
+        rows = rows[kept]
+        sizes["relative"] = len(rows)
     if len(rows) <= max_dominance:  # it only matters where a proof is within reach
         strong = np.argsort(single[rows], kind="stable")[:anchors]
         dom = R.dominated(p.take(rows), strong) & ~np.isin(rows, best)
-        rows = rows[~dom]
+        rows, lower = rows[~dom], lower[~dom]
     sizes["left"] = len(rows)
     seconds["bound"] = time.perf_counter() - t1
     order = rows[np.argsort(single[rows], kind="stable")]
-    return Prepared(p, rows, order, best, cost, sizes, seconds)
+    return Prepared(p, rows, lower, order, best, cost, sizes, seconds)
 
 
 def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: int) -> bool:
@@ -155,7 +160,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     if not prep.left:
         return finish(cost, 0)
     q = p.take(prep.rows)  # the bounds below hold for hypotheses of what is left
-    lb = B.member_bounds(q)
+    lb = prep.lower
     position = {int(r): i for i, r in enumerate(prep.rows)}
     k = first_pool
     while True:
@@ -181,7 +186,9 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
             break
     outside = int(lb[rest].min()) if rest.any() else cost
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
-    return finish(min(cost, max(B.threshold_bound(q), pooled)), len(pool))
+    # a non-empty H holds some candidate left: it costs at least that one's bound
+    members = min(p.cost(()), int(lb.min()))
+    return finish(min(cost, max(B.threshold_bound(q), pooled, members)), len(pool))
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",

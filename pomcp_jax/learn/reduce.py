@@ -20,8 +20,9 @@ many random instances:
 * examples (per clingo pool, `select`): examples with the same columns merge (weights add);
   a positive example no rule derives is a constant cost, a counterexample no rule violates
   a constant 0;
-* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`)
-  is >= the cost F of a known hypothesis, no H containing r beats it;
+* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`,
+  `bounds.relative_bounds`) is >= the cost F of a known hypothesis, no H containing r
+  beats it;
 * dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
   (ties broken by index): swapping r for d in any H is no worse.
 
