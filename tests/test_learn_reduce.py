@@ -53,6 +53,7 @@ def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
     assert optimum(R.drop_unpaying(p)) == best
     assert optimum(R.merge_identical(p)) == best
     costs = all_costs(p)
+    assert (all_costs(R.merge_examples(p)) == costs).all()  # every H, not just the best
     for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
         for bounds in (B.member_bounds, B.relative_bounds):
             kept = p.take(B.eliminate(p, incumbent, bounds=bounds)[0])

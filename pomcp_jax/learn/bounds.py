@@ -96,8 +96,9 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
     docstring), the latter the smaller of f({r}) and the bound with other rules.
 
     γ is taken in levels 0, 1, 2, 4, ...: for γ in (l', l] the bound uses γ >= l' + 1 and
-    U_r(l) ⊇ U_r(γ), so it stays a bound; levels stop where γ alone lifts every candidate
-    to `incumbent` (all of them when it is None). Rows of r go in blocks: [block, R]
+    U_r(l) ⊇ U_r(γ), so it stays a bound; with an `incumbent`, a candidate's levels stop
+    once its bound is below it (it stays) or γ alone lifts it there (it goes), without
+    one they run until γ alone exceeds every counterexample weight. Rows of r go in blocks: [block, R]
     matrices, in float32 where every sum of weights is an integer below 2^24 (exact in any
     order, so the same on every machine), else float64."""
     if not p.size:
@@ -125,14 +126,23 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
         # len(t), and beside r those are at most the ones of r's rest t derives
         fresh = (rest[start:stop].astype(real) * w[positive]) @ derives.T  # [b, R]
         added[p.penalty * fresh < p.length[None, :]] = np.inf
-        floor = np.full(stop - start, np.inf)
+        floor = np.full(stop - start, np.inf)  # min over the levels done
+        ceiling = np.zeros(stop - start)  # the bound beyond them: the last level + 1
+        open_ = np.ones(stop - start, bool)
         below = -1
         for level in levels:
-            covered = ((added <= level).astype(real) @ derives) > 0  # U_r(level)
-            lost = (rest[start:stop] & ~covered).astype(real) @ w[positive]
-            floor = np.minimum(floor, below + 1 + lost)
+            i = np.flatnonzero(open_)
+            if not i.size:
+                break
+            covered = ((added[i] <= level).astype(real) @ derives) > 0  # U_r(level)
+            lost = (rest[start + i] & ~covered).astype(real) @ w[positive]
+            floor[i] = np.minimum(floor[i], below + 1 + lost)
             below = level
-        relative[start:stop] = np.minimum(floor, below + 1).astype(np.int64)
+            ceiling[i] = below + 1
+            if incumbent is not None:  # decided: kept (floor), or out (every level to come)
+                open_ &= base[start:stop] + p.penalty * floor >= incumbent
+                open_ &= base[start:stop] + p.penalty * ceiling < incumbent
+        relative[start:stop] = np.minimum(floor, ceiling).astype(np.int64)
     with_others = base + p.penalty * relative
     return np.maximum(member_bounds(p), np.minimum(single_costs(p), with_others))
 

@@ -82,14 +82,15 @@ class Prepared:
 
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
             anchors: int = 64, max_dominance: int = 2048,
-            relative_cells: int = 20_000_000_000) -> Prepared:
+            max_relative: int = 4096, relative_cells: int = 20_000_000_000) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
     issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
     fewer where pool x examples would pass `greedy_cells` (greedy scans bool[pool, E]).
     The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow the
-    cheap ones where left^2 x examples is at most `relative_cells` (a fixed size, not the
-    clock, so that the result does not depend on the machine's load). Dominance by the
+    cheap ones where at most `max_relative` candidates are left and left^2 x examples
+    (merged over what is left) is at most `relative_cells`: fixed sizes, not the clock, so
+    that the result does not depend on the machine's load. Dominance by the
     `anchors` strongest candidates is checked only when at most `max_dominance`
     candidates are left (a proof is then within reach; it costs R W per anchor)."""
     t0 = time.perf_counter()
@@ -117,11 +118,13 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     # strongest candidates (the known rules stay)
     rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
-    if len(rows) ** 2 * len(p.weight) <= relative_cells:
-        kept, lower = B.eliminate(p.take(rows), cost, np.flatnonzero(np.isin(rows, best)),
-                                  B.relative_bounds)
-        rows = rows[kept]
-        sizes["relative"] = len(rows)
+    if 0 < len(rows) <= max_relative:
+        left = R.merge_examples(p.take(rows))  # fewer examples over fewer candidates
+        if len(rows) ** 2 * len(left.weight) <= relative_cells:
+            kept, lower = B.eliminate(left, cost, np.flatnonzero(np.isin(rows, best)),
+                                      B.relative_bounds)
+            rows = rows[kept]
+            sizes["relative"] = len(rows)
     if len(rows) <= max_dominance:  # it only matters where a proof is within reach
         strong = np.argsort(single[rows], kind="stable")[:anchors]
         dom = R.dominated(p.take(rows), strong) & ~np.isin(rows, best)

@@ -114,6 +114,18 @@ def from_bool(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight, le
     return problem(pack(pos), pack(bad), positive, weight, length, penalty)
 
 
+def merge_examples(p: Problem) -> Problem:
+    """The same problem on fewer examples: those with identical columns over p's candidates
+    merged (weights add), a positive example no candidate derives moved into the constant
+    and a counterexample no candidate violates dropped (`select.merge_examples`). Every H
+    costs the same in both."""
+    from pomcp_jax.learn.select import merge_examples as merge_columns
+
+    good, bad, positive, weight, lost = merge_columns(*p.unpacked(), p.positive, p.weight)
+    return dataclasses.replace(p, good=pack(good), bad=pack(bad), positive=positive,
+                               weight=weight, constant=p.constant + p.penalty * lost)
+
+
 def drop_unpaying(p: Problem) -> Problem:
     """Candidates with P * w(good) > len only (see the module docstring)."""
     return p.take(p.penalty * p.weighted(p.good) > p.length)

@@ -130,7 +130,7 @@ def greedy(pos, bad, positive, weight, length, max_rules: int | None = None,
     return chosen
 
 
-def _merge_examples(pos, bad, positive, weight):
+def merge_examples(pos, bad, positive, weight):
     """Examples with identical (kind, pos column, bad column) merged; constants dropped.
 
     Returns (pos, bad, positive, weight, constant_penalty)."""
@@ -240,9 +240,9 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
     weight = np.asarray(weight, np.int64)
     length = np.asarray(length, np.int64)
     # everything below works on merged examples: the same objective up to a constant
-    p, b, kind, w, constant = _merge_examples(pos, bad, positive, weight)
+    p, b, kind, w, constant = merge_examples(pos, bad, positive, weight)
     keep = np.flatnonzero(useful(p, b, kind, w, length, penalty))
-    p, b, kind, w, more = _merge_examples(p[keep], b[keep], kind, w)
+    p, b, kind, w, more = merge_examples(p[keep], b[keep], kind, w)
     constant += more
     sub_len = length[keep]
     if not len(keep):  # no rule can help: the empty hypothesis is optimal
