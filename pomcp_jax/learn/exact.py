@@ -82,7 +82,7 @@ class Prepared:
 
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
             anchors: int = 64, max_dominance: int = 2048,
-            max_relative: int = 4096, relative_cells: int = 20_000_000_000) -> Prepared:
+            max_relative: int = 2048, relative_cells: int = 20_000_000_000) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
     issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
