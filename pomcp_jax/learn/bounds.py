@@ -96,11 +96,12 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
     docstring), the latter the smaller of f({r}) and the bound with other rules.
 
     γ is taken in levels 0, 1, 2, 4, ...: for γ in (l', l] the bound uses γ >= l' + 1 and
-    U_r(l) ⊇ U_r(γ), so it stays a bound; with an `incumbent`, a candidate's levels stop
-    once its bound is below it (it stays) or γ alone lifts it there (it goes), without
-    one they run until γ alone exceeds every counterexample weight. Rows of r go in blocks: [block, R]
-    matrices, in float32 where every sum of weights is an integer below 2^24 (exact in any
-    order, so the same on every machine), else float64."""
+    U_r(l) ⊇ U_r(γ), so it stays a bound. With an `incumbent`, a candidate's levels stop
+    once its bound so far is below it (it stays; the levels not taken count as the last
+    one + 1) or γ alone lifts it there (it goes); without one they run until γ exceeds
+    every counterexample weight. Rows of r go in blocks ([block, R] matrices), in float32
+    where every sum of weights is an integer below 2^24 (exact in any order, so the same
+    on every machine), else float64."""
     if not p.size:
         return np.zeros(0, np.int64)
     good, bad = p.unpacked()

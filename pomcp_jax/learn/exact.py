@@ -5,11 +5,11 @@ then a known hypothesis (greedy + local search over the best single rules) gives
 and every candidate whose lower bound over all hypotheses containing it reaches F is out
 (`bounds.eliminate`, to a fixpoint: first the bounds that cost R E, then, where the
 problem is small enough, the ones relative to each candidate, R^2 E), and so is every
-candidate that a stronger one dominates (where few are left). clingo then solves a *pool* of the best single rules
-(quick: a better known hypothesis, and the proof where little is left), then one of
-everything left, each warm-started from the best hypothesis so far. The optimum is proven
-when clingo exhausts a pool that holds every candidate still left: any cheaper H would have
-to use a candidate outside it.
+candidate that a stronger one dominates (where few are left). clingo then solves a *pool*
+of the best single rules (quick: a better known hypothesis, and the proof where little is
+left), then one of everything left, each warm-started from the best hypothesis so far. The
+optimum is proven when no candidate is left or clingo exhausts a pool that holds every
+candidate still left: any cheaper H would have to use a candidate outside it.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
@@ -90,9 +90,9 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow the
     cheap ones where at most `max_relative` candidates are left and left^2 x examples
     (merged over what is left) is at most `relative_cells`: fixed sizes, not the clock, so
-    that the result does not depend on the machine's load. Dominance by the
-    `anchors` strongest candidates is checked only when at most `max_dominance`
-    candidates are left (a proof is then within reach; it costs R W per anchor)."""
+    that the result does not depend on the machine's load. Dominance by the `anchors`
+    strongest candidates is checked only when at most `max_dominance` candidates are left
+    (a proof is then within reach; it costs R W per anchor)."""
     t0 = time.perf_counter()
     sizes = {"candidates": p.size}
     p = R.drop_unpaying(p)

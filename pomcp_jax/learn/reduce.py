@@ -36,6 +36,7 @@ import dataclasses
 import numpy as np
 
 from pomcp_jax.learn.coverage import pack, popcount_weight, row_keys, weight_planes
+from pomcp_jax.learn.select import merge_examples as merge_columns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,8 +120,6 @@ def merge_examples(p: Problem) -> Problem:
     merged (weights add), a positive example no candidate derives moved into the constant
     and a counterexample no candidate violates dropped (`select.merge_examples`). Every H
     costs the same in both."""
-    from pomcp_jax.learn.select import merge_examples as merge_columns
-
     good, bad, positive, weight, lost = merge_columns(*p.unpacked(), p.positive, p.weight)
     return dataclasses.replace(p, good=pack(good), bad=pack(bad), positive=positive,
                                weight=weight, constant=p.constant + p.penalty * lost)
