@@ -108,9 +108,8 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
     neg, positive = ~p.positive, p.positive
     real = np.float32 if int(p.weight.sum()) < 2 ** 24 else np.float64
     w = p.weight.astype(real)
-    violates = bad[:, neg].astype(real)  # [R, N]
-    weighted = violates * w[neg]
-    g = weighted.sum(1)  # g(t), counterexample weight
+    weighted = bad[:, neg] * w[neg]  # [R, N]: the counterexample weight each violates
+    g = weighted.sum(1)  # g(t)
     derives = good[:, positive].astype(real)  # [R, Q]
     rest = ~(good | bad)[:, positive]  # positives r neither derives nor violates
     base = (p.constant + p.length + int(p.length.min())
@@ -122,7 +121,7 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
     for start in range(0, p.size, block):
         stop = min(start + block, p.size)
         # g_r(t) for the block's r: g(t) minus the weight r violates too
-        added = g[None, :] - violates[start:stop] @ weighted.T  # [b, R]
+        added = g[None, :] - bad[start:stop, neg].astype(real) @ weighted.T  # [b, R]
         # each other rule t of H_r pays for itself: P * (the positives only t derives) >=
         # len(t), and beside r those are at most the ones of r's rest t derives
         fresh = (rest[start:stop].astype(real) * w[positive]) @ derives.T  # [b, R]
