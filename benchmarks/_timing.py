@@ -7,6 +7,7 @@ import resource
 import time
 
 import jax
+import numpy as np
 
 import domains
 from pomcp_jax import rng
@@ -65,3 +66,37 @@ def peak_rss_mib() -> float:
 
 def paper_12x4():
     return domains.make("rocksample", layout="paper-12x4")
+
+
+def side_by_side(domain, configs: dict[str, PlannerConfig], repeats: int) -> None:
+    """Prints compile and best-of-`repeats` seconds of one root search per config, the
+    ratio to the config named "plain" and the mean descent length. The variants run in
+    turn inside each repeat, so that machine noise hits them alike."""
+    compiled = {}
+    for name, config in configs.items():
+        fn = root_search_fn(domain, config)
+        t0 = time.perf_counter()
+        compiled[name] = (fn.lower(rng.key(1)).compile(), time.perf_counter() - t0)
+    best = {name: float("inf") for name in compiled}
+    for _ in range(repeats):
+        for name, (fn, _) in compiled.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(rng.key(1)))
+            best[name] = min(best[name], time.perf_counter() - t0)
+    for name, (fn, compile_s) in compiled.items():
+        sims = configs[name].num_simulations
+        print(f"{sims:>6} {name:>14} {compile_s:>9.2f} {best[name]:>8.3f} "
+              f"{sims / best[name]:>10,.0f} {best[name] / best['plain']:>7.2f}x "
+              f"{descent_length(fn(rng.key(1))):>7.2f}")
+
+
+def side_by_side_header() -> str:
+    return (f"{'sims':>6} {'variant':>14} {'compile s':>9} {'best s':>8} {'sims/s':>10} "
+            f"{'vs plain':>8} {'descent':>7}")
+
+
+def descent_length(tree) -> float:
+    """Tree edges per simulation. A simulation takes one edge out of every node on its path
+    (`node_visits` counts those), the root's included: sum of N(h) over N(root)."""
+    visits = np.asarray(tree.node_visits)
+    return float(visits.sum() / visits[0])

@@ -22,10 +22,8 @@ import time
 from pathlib import Path
 
 import jax
-import numpy as np
-from _timing import paper_12x4, pin_to_one_core, root_search_fn
+from _timing import paper_12x4, pin_to_one_core, side_by_side, side_by_side_header
 
-from pomcp_jax import rng
 from pomcp_jax.asp import ClingoEngine, random_contexts
 from pomcp_jax.config import PlannerConfig, RulePrior
 
@@ -61,13 +59,6 @@ def variant(domain, sims: int, name: str) -> PlannerConfig:
                          prior_form=form, prior_depth=depth)
 
 
-def descent_length(tree) -> float:
-    """Tree edges per simulation. A simulation takes one edge out of every node on its path
-    (`node_visits` counts those), the root's included: sum of N(h) over N(root)."""
-    visits = np.asarray(tree.node_visits)
-    return float(visits.sum() / visits[0])
-
-
 def clingo_us_per_call(domain, calls: int = 2000) -> float:
     engine = ClingoEngine(RULES, domain.signature, domain.num_actions)
     contexts = random_contexts(domain.signature, calls, seed=0)
@@ -90,28 +81,13 @@ def main() -> None:
     domain = paper_12x4()
     print(f"clingo engine, direct calls on random contexts: "
           f"{clingo_us_per_call(domain):.0f} us per call")
-    print(f"{'sims':>6} {'variant':>9} {'compile s':>9} {'best s':>8} {'sims/s':>10} "
-          f"{'vs plain':>8} {'descent':>7}")
+    print(side_by_side_header())
     for log2 in sorted(set(args.sims) | set(args.clingo_sims)):
         sims = 2 ** log2
         names = (["plain"] + (list(FORMS) if log2 in args.sims else [])
                  + (["clingo"] if log2 in args.clingo_sims else []))
-        fns = {}
-        for name in names:
-            fn = root_search_fn(domain, variant(domain, sims, name))
-            t0 = time.perf_counter()
-            fns[name] = (fn.lower(rng.key(1)).compile(), time.perf_counter() - t0)
-        best = {name: float("inf") for name in fns}
-        for _ in range(args.repeats):
-            for name, (compiled, _) in fns.items():
-                t0 = time.perf_counter()
-                jax.block_until_ready(compiled(rng.key(1)))
-                best[name] = min(best[name], time.perf_counter() - t0)
-        for name, (compiled, compile_s) in fns.items():
-            print(f"{sims:>6} {name:>9} {compile_s:>9.2f} {best[name]:>8.3f} "
-                  f"{sims / best[name]:>10,.0f} {best[name] / best['plain']:>7.2f}x "
-                  f"{descent_length(compiled(rng.key(1))):>7.2f}")
-
+        side_by_side(domain, {name: variant(domain, sims, name) for name in names},
+                     args.repeats)
 
 if __name__ == "__main__":
     main()

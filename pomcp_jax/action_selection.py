@@ -12,8 +12,9 @@ forms, `PlannerConfig.prior_form`:
   descent only; the statistics, and so the final choice, hold real simulations only.
 - "puct": the statistics hold real simulations only and the prior is an exploration bonus
   (AlphaGo's PUCT): `Q(ha) + c * pi(a) * sqrt(N(h) + 1) / (1 + N(ha))` with
-  `pi(a) = (1 + prior_count * [a suggested]) / sum over legal b of the same`, and an
-  unvisited action valued at the node's mean return.
+  `pi(a) = (1 + prior_count * [a suggested]) / sum over legal b of the same` (for a policy
+  network, whose tree keeps `Tree.prior_probs`, pi is its softmax over the legal actions),
+  and an unvisited action valued at the node's mean return.
 - "unprune", progressive unpruning: the statistics hold real simulations only; until a node
   has been visited prior_count times it descends into its suggested actions alone, then into
   every legal action by UCB1.
@@ -82,14 +83,19 @@ def mean_visits(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array,
 def puct(key: rng.Key, tree: Tree, node: jax.Array, allowed: jax.Array, exploration: float,
          weight: float) -> jax.Array:
     """PUCT over the `allowed` actions of `node` with the prior of the module docstring
-    (`weight` = prior_count); UCB1 where the node suggests nothing. Returns int32[]."""
+    (`weight` = prior_count, or the tree's `prior_probs`); UCB1 where the node suggests
+    nothing. Returns int32[]."""
     n, total, suggested = tree.visits[node], tree.return_sum[node], tree.prior_mask[node]
     actions = range(n.shape[0])
     q = q_values(tree, node)
     node_n = tree.node_visits[node].astype(jnp.float32)
     log_n, sqrt_n = jnp.log(node_n + 1.0), jnp.sqrt(node_n + 1.0)
-    prior = [jnp.where(allowed[a], 1.0 + weight * suggested[a].astype(jnp.float32), 0.0)
-             for a in actions]
+    if tree.prior_probs is None:
+        prior = [jnp.where(allowed[a], 1.0 + weight * suggested[a].astype(jnp.float32), 0.0)
+                 for a in actions]
+    else:
+        probs = tree.prior_probs[node]
+        prior = [jnp.where(allowed[a], probs[a], 0.0) for a in actions]
     has_prior = functools.reduce(jnp.logical_or, [allowed[a] & suggested[a] for a in actions])
     mean = _mean(n, total)
     scale = exploration * sqrt_n / _sum(prior)

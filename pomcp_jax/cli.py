@@ -1,6 +1,7 @@
 """The `pomcp-jax` command line: one subcommand per module of `pomcp_jax.commands`.
 
-Each command module defines `HELP` (one line), `add_arguments(parser)` and `main(args) -> int`.
+Each command module defines `HELP` (one line), `add_arguments(parser)` and `main(args) -> int`;
+the module's name, with hyphens for underscores, is the command's.
 Errors a user can fix (bad options, bad files, impossible configs) are raised as `ValueError`
 or `OSError` and printed as one line, exit status 2; anything else is a bug and keeps its
 traceback.
@@ -36,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name in (n for n in names if not n.startswith("_")):
         module = importlib.import_module(f"{commands.__name__}.{name}")
         # argparse %-formats help strings, so a literal "95 %" must be escaped.
-        cmd = sub.add_parser(name, help=module.HELP.replace("%", "%%"), description=module.HELP)
+        cmd = sub.add_parser(name.replace("_", "-"), help=module.HELP.replace("%", "%%"),
+                             description=module.HELP)
         module.add_arguments(cmd)
         cmd.set_defaults(run=module.main)
     return parser

@@ -6,22 +6,24 @@ import dataclasses
 import functools
 import math
 import multiprocessing
-import os
 from collections.abc import Callable
 
 import jax
 
+from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.domain import Domain, Features
+from pomcp_jax.neural.prior import PolicyPrior
 
-TREE_KNOWLEDGE = ("pure", "legal", "preferred", "rules")
+TREE_KNOWLEDGE = ("pure", "legal", "preferred", "rules", "policy")
 ROLLOUT_KNOWLEDGE = ("pure", "legal", "preferred")
 
 # The tree prior's form when none is given, per tree knowledge: for rules the one chosen by
 # measurement (docs/results.md, "Soft guidance": the paper's pseudo-visits loop on Battery
 # and repeat checks on RockSample, PUCT never fell below legal knowledge); for preferred
-# knowledge the classic code's pseudo-visits, whose published figures it reproduces.
-PRIOR_FORM_DEFAULTS = {"rules": "puct", "preferred": "visits"}
+# knowledge the classic code's pseudo-visits, whose published figures it reproduces; for a
+# policy network PUCT, the form that reads its probabilities rather than a set.
+PRIOR_FORM_DEFAULTS = {"rules": "puct", "preferred": "visits", "policy": "puct"}
 
 RuleFn = Callable[[Features], jax.Array]  # features -> bool[A]
 
@@ -53,14 +55,15 @@ class RulePrior:
         cache entry) as long as they name the same file.
         """
         return cls._from_file(path, signature, num_actions, engine,
-                              tuple(sorted((consts or {}).items())), verify, _stamp(path))
+                              tuple(sorted((consts or {}).items())), verify,
+                              shipped.stamp(path))
 
     @classmethod
     @functools.lru_cache(maxsize=64)
     def _from_file(cls, path: str, signature, num_actions: int, engine: str,
                    consts: tuple[tuple[str, int], ...], verify: bool,
                    stamp: tuple[int, int] | None = None) -> RulePrior:
-        """`from_file`, memoized on its arguments and the file's `stamp` (see `_stamp`)."""
+        """`from_file`, memoized on its arguments and the file's `shipped.stamp`."""
         from pomcp_jax.asp import check_before_planning, clingo_mask_fn, compile_rules
         from pomcp_jax.asp.verify import SUGGESTS_NOTHING
 
@@ -95,19 +98,6 @@ class RulePrior:
         return f"RulePrior({self.name})"
 
 
-def _stamp(path: str) -> tuple[int, int] | None:
-    """(mtime in ns, size) of the rule file: a file rewritten in a notebook session is read
-    again instead of served from the memo. None when it cannot be read (the compiler then
-    reports the error)."""
-    from pomcp_jax import shipped
-
-    try:
-        info = os.stat(shipped.find(path))
-    except OSError:
-        return None
-    return info.st_mtime_ns, info.st_size
-
-
 def _refuse_in_worker_bootstrap() -> None:
     """A planner started while a spawned worker imports the user's script: the script runs
     its planning at import time (no `__main__` guard), and every worker would plan again.
@@ -128,21 +118,25 @@ class PlannerConfig:
       num_simulations: simulations per real step (the tree holds this + 1 nodes).
       num_particles: particles of the root belief; None means = num_simulations (the paper).
       tree_knowledge: "pure" (all actions), "legal" (illegal actions masked), "preferred"
-        (legal + the domain's smart prior) or "rules" (legal + the rule prior).
+        (legal + the domain's smart prior), "rules" (legal + the rule prior) or "policy"
+        (legal + a policy network's prior).
       rollout_knowledge: "pure", "legal" or "preferred" (uniform over that set).
       exploration: the UCB constant c; None means the domain's reward range.
       prior_form: how the tree prior acts (see `pomcp_jax.action_selection`): "visits"
         (the paper's pseudo-visits), "mean" (pseudo-visits at the node's mean return, in
         the descent only), "puct" (an exploration bonus) or "unprune" (progressive
-        unpruning); None means PRIOR_FORM_DEFAULTS (puct for rules, visits for preferred).
+        unpruning); None means PRIOR_FORM_DEFAULTS (puct for rules and policy, visits for
+        preferred).
       prior_count: "visits", "mean": the pseudo-visits of each suggested action; "puct":
-        the extra weight of a suggested action in pi; "unprune": the visits of a node
+        the extra weight of a suggested action in pi (unused for a policy, whose pi is its
+        softmax); "unprune": the visits of a node
         before its unsuggested actions join.
       prior_value: "visits": V(ha) given to a suggested action; None means c (the paper's
         choice for rules). Unused by the other forms.
       prior_depth: the deepest nodes that get the prior: 0 the root only (the authors'
         code), d nodes up to d edges below the root, None every node.
       rules: the rule prior (required for tree_knowledge="rules").
+      policy: the policy network prior (required for tree_knowledge="policy").
       max_depth: simulation horizon (tree + rollout steps); None means domain.max_steps.
       record_features: keep the root features of every real step in the episode record.
     """
@@ -157,6 +151,7 @@ class PlannerConfig:
     prior_value: float | None = None
     prior_depth: int | None = None
     rules: RulePrior | None = None
+    policy: PolicyPrior | None = None
     max_depth: int | None = None
     record_features: bool = False
 
@@ -177,6 +172,10 @@ class PlannerConfig:
             raise ValueError("tree knowledge 'rules' needs a rules function (--rules FILE)")
         if self.tree_knowledge == "rules" and domain.signature is None:
             raise ValueError(f"domain {domain.name!r} has no feature map, so no rules")
+        if self.tree_knowledge == "policy" and self.policy is None:
+            raise ValueError("tree knowledge 'policy' needs a policy network (--policy FILE)")
+        if self.tree_knowledge == "policy" and domain.signature is None:
+            raise ValueError(f"domain {domain.name!r} has no feature map, so no policy")
         prior_form = self.prior_form or PRIOR_FORM_DEFAULTS.get(self.tree_knowledge, "visits")
         if prior_form not in PRIOR_FORMS:
             raise ValueError(f"unknown prior form {prior_form!r}; "
@@ -212,7 +211,13 @@ class PlannerConfig:
 
     @property
     def has_tree_prior(self) -> bool:
-        return self.tree_knowledge in ("preferred", "rules")
+        return self.tree_knowledge in ("preferred", "rules", "policy")
+
+    @property
+    def prior_probabilities(self) -> bool:
+        """Whether the tree keeps a prior distribution per node (`Tree.prior_probs`): a
+        policy network under the puct form."""
+        return self.tree_knowledge == "policy" and self.prior_form == "puct"
 
     @property
     def prior_below_root(self) -> bool:
@@ -236,4 +241,5 @@ class PlannerConfig:
         """A JSON-ready view (the rules function by name)."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out["rules"] = None if self.rules is None else self.rules.name
+        out["policy"] = None if self.policy is None else self.policy.name
         return out

@@ -1,8 +1,10 @@
 """Knowledge: which actions a node may select, which it suggests, and what rollouts draw from.
 
-This is the only place where the rule prior touches the search: a node's suggested actions
-are `rules(features(summary, state)) & legal` when the node lies within the prior's scope
-(`PlannerConfig.prior_depth`); how they steer the descent is `pomcp_jax.action_selection`'s.
+This is the only place where a learned prior touches the search: a node's suggested actions
+are `rules(features(summary, state)) & legal`, or a policy network's suggested set of its
+`features(summary, state)` (with its distribution `prior_probabilities` for PUCT), when the
+node lies within the prior's scope (`PlannerConfig.prior_depth`); how they steer the descent
+is `pomcp_jax.action_selection`'s.
 """
 
 from __future__ import annotations
@@ -33,7 +35,22 @@ def suggested_actions(domain: Domain, config: PlannerConfig, state: State,
         # elementwise over the static action axis: then XLA folds the stacks inside both
         # masks into scalars instead of materializing them (see `tree._packed`)
         return jnp.stack([rules[a] & legal[a] for a in range(domain.num_actions)])
+    if config.tree_knowledge == "policy":
+        legal = domain.legal_actions(state, instance)
+        probs = config.policy.probabilities(domain.features(summary, state, instance), legal)
+        return config.policy.suggested(probs, legal)
     return jnp.zeros((domain.num_actions,), bool)
+
+
+def prior_probabilities(domain: Domain, config: PlannerConfig, state: State,
+                        summary: Summary | None, instance: Instance) -> jax.Array | None:
+    """float32[A]: the policy's pi over the legal actions of a new node, for the trees that
+    keep one (`PlannerConfig.prior_probabilities`), else None. The network is the one
+    `suggested_actions` evaluates on the same inputs, which XLA computes once for both."""
+    if not config.prior_probabilities or summary is None:
+        return None
+    legal = domain.legal_actions(state, instance)
+    return config.policy.probabilities(domain.features(summary, state, instance), legal)
 
 
 def node_suggested_actions(domain: Domain, config: PlannerConfig, state: State,

@@ -55,9 +55,11 @@ def search(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instan
       The tree (capacity num_simulations + 1), root at node 0.
     """
     capacity = config.num_simulations + 1
-    tree = empty_tree(capacity, domain.num_actions, domain.num_observations)
+    tree = empty_tree(capacity, domain.num_actions, domain.num_observations,
+                      config.prior_probabilities)
     root_prior = prior.suggested_actions(domain, config, root_state, root_summary, instance)
-    tree = add_root(tree, root_prior, *config.pseudo_visits)
+    root_probs = prior.prior_probabilities(domain, config, root_state, root_summary, instance)
+    tree = add_root(tree, root_prior, *config.pseudo_visits, root_probs)
     summaries = None
     if config.needs_node_summaries:
         summaries = jax.tree_util.tree_map(
@@ -116,8 +118,9 @@ def simulate(key: rng.Key, tree: Tree, summaries: Summary | None, domain: Domain
         summaries, summary = _add_summary(domain, instance, leaf)
     leaf_prior = prior.node_suggested_actions(domain, config, leaf.state, summary, instance,
                                               leaf.depth)
+    leaf_probs = prior.prior_probabilities(domain, config, leaf.state, summary, instance)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, *config.pseudo_visits,
-                  is_new)
+                  is_new, leaf_probs)
     # Never true (visit counts are >= 0), but read after the expansion: so the new node's
     # prior, which reads the leaf state, is computed before the rollout updates that state
     # in place; otherwise XLA copies the leaf state for the rollout every simulation.

@@ -23,3 +23,14 @@ def find(path: str) -> str:
     beside_package = os.path.join(ROOT, path)
     return beside_package if os.path.exists(beside_package) else path
 
+
+
+def stamp(path: str) -> tuple[int, int] | None:
+    """(mtime in ns, size) of the file `find(path)`: part of a loader's memo key, so that a
+    file rewritten in a notebook session is read again instead of served from the memo.
+    None when it cannot be read (the loader then reports the error)."""
+    try:
+        info = os.stat(find(path))
+    except OSError:
+        return None
+    return info.st_mtime_ns, info.st_size

@@ -30,6 +30,8 @@ class Tree:
       children: int32[N, A, O] child node index, or -1.
       prior_mask: bool[N, A] the actions the node's prior suggested.
       num_nodes: int32[] nodes in use.
+      prior_probs: float32[N, A] the prior's pi of each node (a policy network's softmax
+        under PUCT), or None for priors that are a set only.
     """
 
     visits: jax.Array
@@ -38,10 +40,12 @@ class Tree:
     children: jax.Array
     prior_mask: jax.Array
     num_nodes: jax.Array
+    prior_probs: jax.Array | None = None
 
 
-def empty_tree(capacity: int, num_actions: int, num_observations: int) -> Tree:
-    """A tree with no nodes; `add_root` creates the root."""
+def empty_tree(capacity: int, num_actions: int, num_observations: int,
+               with_probs: bool = False) -> Tree:
+    """A tree with no nodes; `add_root` creates the root. `with_probs`: keep `prior_probs`."""
     return Tree(
         visits=jnp.zeros((capacity, num_actions), jnp.float32),
         return_sum=jnp.zeros((capacity, num_actions), jnp.float32),
@@ -49,12 +53,15 @@ def empty_tree(capacity: int, num_actions: int, num_observations: int) -> Tree:
         children=jnp.full((capacity, num_actions, num_observations), UNVISITED, jnp.int32),
         prior_mask=jnp.zeros((capacity, num_actions), bool),
         num_nodes=jnp.zeros((), jnp.int32),
+        prior_probs=(jnp.zeros((capacity, num_actions), jnp.float32) if with_probs
+                     else None),
     )
 
 
-def add_root(tree: Tree, prior_mask: jax.Array, prior_count: float, prior_value: float
-             ) -> Tree:
-    """Creates node 0, whose suggested actions (`bool[A]`) start at (count, value)."""
+def add_root(tree: Tree, prior_mask: jax.Array, prior_count: float, prior_value: float,
+             prior_probs: jax.Array | None = None) -> Tree:
+    """Creates node 0, whose suggested actions (`bool[A]`) start at (count, value), with
+    the prior's pi (`float32[A]`) when the tree keeps one."""
     mask = _packed(prior_mask)
     visits, return_sum = _prior_stats(mask, prior_count, prior_value)
     return tree.replace(
@@ -62,13 +69,15 @@ def add_root(tree: Tree, prior_mask: jax.Array, prior_count: float, prior_value:
         return_sum=tree.return_sum.at[0].set(return_sum),
         prior_mask=tree.prior_mask.at[0].set(mask),
         num_nodes=jnp.ones((), jnp.int32),
+        prior_probs=_probs_row(tree.prior_probs, 0, prior_probs, True),
     )
 
 
 def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
            prior_mask: jax.Array, prior_count: float, prior_value: float,
-           do: jax.Array) -> Tree:
-    """Adds the child of edge (parent, action, obs) when `do` (bool[]) holds.
+           do: jax.Array, prior_probs: jax.Array | None = None) -> Tree:
+    """Adds the child of edge (parent, action, obs) when `do` (bool[]) holds, with the
+    prior's pi (`float32[A]`) when the tree keeps one.
 
     Only O(A * O) entries are touched either way, so the cost under vmap stays constant: the
     next free row is rewritten as `where(do, prior row, 0)`: a free row is still all zeros
@@ -88,7 +97,17 @@ def expand(tree: Tree, parent: jax.Array, action: jax.Array, obs: jax.Array,
         prior_mask=masks,
         children=tree.children.at[parent, action, obs].set(jnp.where(do, node, old_child)),
         num_nodes=node + do.astype(jnp.int32),
+        prior_probs=_probs_row(tree.prior_probs, node, prior_probs, do),
     )
+
+
+def _probs_row(table: jax.Array | None, node: jax.Array, probs: jax.Array | None,
+               do: jax.Array) -> jax.Array | None:
+    """`table` (float32[N, A] or None) with row `node` set to `probs` where `do`; a row
+    without probabilities stays 0 (a free row is all zeros, as in `expand`)."""
+    if table is None or probs is None:
+        return table
+    return table.at[node].set(jnp.where(do, probs, 0.0).astype(jnp.float32))
 
 
 def _prior_stats(mask: jax.Array, prior_count: float, prior_value: float

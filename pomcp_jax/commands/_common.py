@@ -47,6 +47,23 @@ def domain_from_args(args: argparse.Namespace):
     return domains.make(args.domain, **options)
 
 
+def domain_of_traces(traces, source: str, domain_name: str | None = None):
+    """The domain a trace file was recorded on (its `domain_params`); `domain_name` (a
+    --domain option) must agree with the file's."""
+    import domains
+
+    if domain_name and domain_name != traces.domain:
+        raise ValueError(f"--domain {domain_name} but {source} holds {traces.domain}")
+    recorded = dict(traces.meta["domain_params"])
+    if "num_rocks" in recorded:
+        recorded["rocks"] = recorded.pop("num_rocks")
+    params = {k: v for k, v in recorded.items()
+              if k in domains.DOMAINS[traces.domain][2] and v is not None}
+    if traces.domain == "rocksample" and params.get("layout"):
+        params = {"layout": params["layout"]}
+    return domains.make(traces.domain, **params)
+
+
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("planner")
     g.add_argument("--sims", type=int, default=4096, help="simulations per step (4096)")
@@ -59,9 +76,32 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--rules-engine", default="compiled", choices=("compiled", "clingo"),
                    help="evaluate rules as compiled arrays (default) or by calling clingo "
                         "at every new node (the paper's slow path)")
+    add_policy_arguments(g)
     add_prior_arguments(g)
     g.add_argument("--exploration", type=float, help="UCB constant c (default: reward range)")
     g.add_argument("--max-depth", type=int, help="simulation horizon (default: domain's)")
+
+
+def add_policy_arguments(group) -> None:
+    """`--policy FILE` and how its suggested set is drawn (`--policy-top`, `--policy-threshold`)."""
+    group.add_argument("--policy", help="policy network file (from `pomcp-jax train-policy`) "
+                                        "for --tree-knowledge policy")
+    group.add_argument("--policy-top", type=int, default=1, metavar="K",
+                       help="the visits, mean and unprune forms suggest the K most probable "
+                            "legal actions (1)")
+    group.add_argument("--policy-threshold", type=float, metavar="P",
+                       help="instead of --policy-top: suggest the legal actions of "
+                            "probability >= P")
+
+
+def policy_prior(path: str, domain, top: int = 1, threshold: float | None = None):
+    """The policy file at `path` as a planner prior for `domain`."""
+    from pomcp_jax.neural.prior import PolicyPrior
+
+    if domain.signature is None:
+        raise ValueError(f"domain {domain.name!r} has no feature map, so no policy")
+    return PolicyPrior.from_file(path, domain.name, domain.signature, domain.num_actions,
+                                 top, threshold)
 
 
 def add_prior_arguments(group) -> None:
@@ -153,6 +193,10 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
         raise ValueError("--const sets constants of a rule file: it needs --rules FILE")
     rules = rule_prior(args.rules, domain, args.rules_engine, consts_from_args(args),
                        not args.no_verify) if args.rules else None
+    if args.policy and args.tree_knowledge != "policy":
+        raise ValueError("--policy needs --tree-knowledge policy")
+    policy = policy_prior(args.policy, domain, args.policy_top,
+                          args.policy_threshold) if args.policy else None
     config = PlannerConfig(
         num_simulations=args.sims, num_particles=args.particles,
         tree_knowledge=args.tree_knowledge,
@@ -160,7 +204,8 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
                                                             "legal"),
         exploration=args.exploration, prior_form=args.prior_form,
         prior_count=args.prior_count, prior_value=args.prior_value,
-        prior_depth=args.prior_depth, rules=rules, max_depth=args.max_depth, **overrides)
+        prior_depth=args.prior_depth, rules=rules, policy=policy, max_depth=args.max_depth,
+        **overrides)
     return checked(config.validate(domain), domain, getattr(args, "batch", None))
 
 
@@ -181,8 +226,9 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
                "sims": (1, None), "particles": (1, None), "batch": (1, None),
                "max_depth": (1, None), "random": (0, None), "length": (1, None),
-               "size": (1, None), "rocks": (1, None)}
-_FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency")
+               "size": (1, None), "rocks": (1, None), "policy_top": (1, None)}
+_FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency",
+           "policy_threshold")
 _OUTPUT_FILES = ("json",)
 
 

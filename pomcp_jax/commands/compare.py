@@ -1,4 +1,8 @@
-"""`pomcp-jax compare`: the same episodes with and without a rule prior, side by side."""
+"""`pomcp-jax compare`: the same episodes with and without a rule prior, side by side.
+
+With `--policy FILE` a policy network prior joins them (after the rules when `--rules` is
+given, else instead of them), and the paired difference is of the last two runs.
+"""
 
 from __future__ import annotations
 
@@ -9,18 +13,21 @@ import numpy as np
 
 from pomcp_jax.commands._common import (
     add_domain_arguments,
+    add_policy_arguments,
     add_prior_arguments,
     add_rules_arguments,
     add_run_arguments,
     checked,
     consts_from_args,
+    policy_prior,
     rule_prior,
     write_json,
 )
 from pomcp_jax.plot import ci95_half_width
 
-HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior "
-        "(defaults: paper-12x4, the paper's rules, 1024 simulations, 10 episodes)")
+HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior and/or "
+        "a policy network prior (defaults: paper-12x4, the paper's rules, 1024 simulations, "
+        "10 episodes)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rules", help="rule file (default: rules/<domain>_paper.lp)")
     add_rules_arguments(parser)
     parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
+    add_policy_arguments(parser)
     add_prior_arguments(parser)
     parser.add_argument("--json", metavar="OUT", help="also write both summaries as JSON")
 
@@ -42,19 +50,24 @@ def main(args: argparse.Namespace) -> int:
     if args.domain == "rocksample" and not (args.layout or args.size):
         args.layout = "paper-12x4"
     domain = domain_from_args(args)
-    rules_path = args.rules or f"rules/{domain.name}_paper.lp"
     legal = PlannerConfig(num_simulations=args.sims)
-    prior = rule_prior(rules_path, domain, consts=consts_from_args(args),
-                       verify=not args.no_verify)
-    rules = dataclasses.replace(
-        legal, tree_knowledge="rules", rules=prior, prior_form=args.prior_form,
-        prior_count=args.prior_count, prior_value=args.prior_value,
-        prior_depth=args.prior_depth)
-    for config in (legal, rules):
+    guided = dataclasses.replace(
+        legal, prior_form=args.prior_form, prior_count=args.prior_count,
+        prior_value=args.prior_value, prior_depth=args.prior_depth)
+    configs = {"legal": legal}
+    if args.rules or not args.policy:
+        prior = rule_prior(args.rules or f"rules/{domain.name}_paper.lp", domain,
+                           consts=consts_from_args(args), verify=not args.no_verify)
+        configs["rules"] = dataclasses.replace(guided, tree_knowledge="rules", rules=prior)
+    if args.policy:
+        policy = policy_prior(args.policy, domain, args.policy_top, args.policy_threshold)
+        configs["policy"] = dataclasses.replace(guided, tree_knowledge="policy",
+                                                policy=policy)
+    for config in configs.values():
         checked(config.validate(domain), domain, args.batch)
     workers = args.workers or default_workers()
     runs = {}
-    for name, config in (("legal", legal), ("rules", rules)):
+    for name, config in configs.items():
         print(f"{name}: {args.episodes} episodes of {domain.name} at {args.sims} simulations")
         runs[name] = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
                               batch=args.batch, workers=workers,

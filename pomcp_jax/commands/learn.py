@@ -66,9 +66,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import domains
     from pomcp_jax.asp import compile_rules, parse_file
-    from pomcp_jax.commands._common import consts_from_args, write_json
+    from pomcp_jax.commands._common import consts_from_args, domain_of_traces, write_json
     from pomcp_jax.learn.distance import distance
     from pomcp_jax.learn.examples import build_examples
     from pomcp_jax.learn.learner import learn
@@ -78,16 +77,7 @@ def main(args: argparse.Namespace) -> int:
     check_output(args.out, "--out")
     t0 = time.perf_counter()
     traces = load_traces(args.traces)
-    if args.domain and args.domain != traces.domain:
-        raise ValueError(f"--domain {args.domain} but {args.traces} holds {traces.domain}")
-    recorded = dict(traces.meta["domain_params"])
-    if "num_rocks" in recorded:
-        recorded["rocks"] = recorded.pop("num_rocks")
-    params = {k: v for k, v in recorded.items()
-              if k in domains.DOMAINS[traces.domain][2] and v is not None}
-    if traces.domain == "rocksample" and params.get("layout"):
-        params = {"layout": params["layout"]}
-    domain = domains.make(traces.domain, **params)
+    domain = domain_of_traces(traces, args.traces, args.domain)
     sig = domain.signature
     examples = build_examples(traces, sig, args.select, args.quantile, args.fraction, args.seed)
     t1 = time.perf_counter()

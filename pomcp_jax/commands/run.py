@@ -29,7 +29,9 @@ def format_summary(s: dict) -> str:
         ("domain", f"{s['domain']} {s['domain_params']}"),
         ("knowledge", (f"tree {s['config']['tree_knowledge']}, rollout "
                        f"{s['config']['rollout_knowledge']}"
-                       + (f", rules {s['config']['rules']}" if s["config"]["rules"] else ""))),
+                       + (f", rules {s['config']['rules']}" if s["config"]["rules"] else "")
+                       + (f", policy {s['config']['policy']}" if s["config"].get("policy")
+                          else ""))),
         ("episodes / sims / particles", f"{s['episodes']} / {s['sims']} / {s['particles']}"),
         ("discounted return", _mean_std(s, "discounted_return")),
         ("undiscounted return", _mean_std(s, "undiscounted_return")),

@@ -111,26 +111,47 @@ def select_episodes(returns: np.ndarray, mode: str = "above-mean",
     raise ValueError(f"unknown selection {mode!r}; choose from {', '.join(SELECT)}")
 
 
-def build_examples(traces: Traces, signature, select: str = "above-mean",
-                   quantile: float | None = None, fraction: float = 1.0, seed: int = 0,
-                   heads: tuple[str, ...] | None = None) -> ExampleSet:
-    """The merged examples of the selected episodes of `traces`.
+@dataclasses.dataclass(frozen=True)
+class SelectedSteps:
+    """The steps a learner learns from: `chosen` (the selected episodes' traces, renumbered)
+    and `steps` (int64[S'] rows of `chosen.steps`), with `info` on how they were chosen."""
 
-    `fraction` < 1 keeps that share of the selected steps (drawn with `seed`), for the
-    paper's robustness study: each kept step contributes its examples to every task.
-    """
+    chosen: Traces
+    steps: np.ndarray
+    info: dict
+
+
+def selected_steps(traces: Traces, select: str = "above-mean", quantile: float | None = None,
+                   fraction: float = 1.0, seed: int = 0) -> SelectedSteps:
+    """The steps of the episodes `select_episodes` keeps; `fraction` < 1 keeps that share of
+    them (drawn with `seed`), for the paper's robustness study. The rule learner and the
+    policy network both learn from exactly these steps."""
     if not 0.0 < fraction <= 1.0:
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
     keep, threshold = select_episodes(traces.episodes["discounted_return"], select, quantile)
     if not keep.any():
         raise ValueError("no episode passes the selection")
     chosen = traces.select_episodes(keep)
-    labels = label(chosen, signature)
     steps = np.arange(chosen.num_steps)
     if fraction < 1.0:
         rng = np.random.default_rng(seed)
         steps = np.sort(rng.choice(steps, size=max(1, round(fraction * len(steps))),
                                    replace=False))
+    info = {"episodes": traces.num_episodes, "episodes_kept": int(keep.sum()),
+            "selection": select if quantile is None else f"quantile {quantile}",
+            "threshold": threshold, "steps": len(steps), "fraction": fraction,
+            "seed": seed}
+    return SelectedSteps(chosen, steps, info)
+
+
+def build_examples(traces: Traces, signature, select: str = "above-mean",
+                   quantile: float | None = None, fraction: float = 1.0, seed: int = 0,
+                   heads: tuple[str, ...] | None = None) -> ExampleSet:
+    """The merged examples of the `selected_steps` of `traces`: each kept step contributes
+    its examples to every task."""
+    selection = selected_steps(traces, select, quantile, fraction, seed)
+    chosen, steps = selection.chosen, selection.steps
+    labels = label(chosen, signature)
     columns = {p.name: np.asarray(chosen.features[p.name])[steps] for p in signature.features}
     columns.update({k: v[steps] for k, v in labels.derived.items()})
     rows = np.concatenate([c.reshape(len(steps), -1).astype(np.int64)
@@ -157,10 +178,7 @@ def build_examples(traces: Traces, signature, select: str = "above-mean",
         tasks[head] = _merge_task(head, entity, size, ctx[ok], inc)
         if size > 1:
             orderings[head] = _orderings(head, size, ctx[ok], inc)
-    info = {"episodes": traces.num_episodes, "episodes_kept": int(keep.sum()),
-            "selection": select if quantile is None else f"quantile {quantile}",
-            "threshold": threshold, "steps": len(steps), "fraction": fraction,
-            "seed": seed, "contexts": len(first)}
+    info = {**selection.info, "contexts": len(first)}
     return ExampleSet(contexts, tasks, orderings, info)
 
 
