@@ -20,8 +20,9 @@ from pomcp_jax.config import (
 
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, choices=("rocksample", "battery", "tiger"),
-                   help="the POMDP")
+    g.add_argument("--domain", required=required, metavar="NAME",
+                   help="the POMDP: rocksample, battery, tiger, or your own as "
+                        "package.module:factory (docs/new_domain.md)")
     g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
                    "classic-11x11")
     g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
@@ -35,33 +36,37 @@ def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True)
 
 
 def domain_from_args(args: argparse.Namespace):
+    """The domain `--domain` names, built from the domain options given. A plugin
+    (`package.module:factory`) gets those of its factory's keyword parameters."""
     import domains
 
-    known = {name: set(spec[2]) for name, spec in domains.DOMAINS.items()}
-    options = {k: getattr(args, k, None) for k in known[args.domain]}
-    given = {k for k, v in vars(args).items() if v is not None}
-    foreign = set().union(*known.values()) & given - set(options)
+    flags = set().union(*(options for _, _, options in domains.DOMAINS.values()))
+    given = {k for k in flags if getattr(args, k, None) is not None}
+    foreign = given - set(domains.spec(args.domain).options)
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
-    return domains.make(args.domain, **options)
+    return domains.make(args.domain, **{k: getattr(args, k) for k in given})
 
 
 def domain_of_traces(traces, source: str, domain_name: str | None = None):
     """The domain a trace file was recorded on (its `domain_params`); `domain_name` (a
-    --domain option) must agree with the file's."""
+    --domain option, needed for a plugin's traces, which record its domain's name only)
+    must agree with the file's."""
     import domains
 
-    if domain_name and domain_name != traces.domain:
-        raise ValueError(f"--domain {domain_name} but {source} holds {traces.domain}")
+    name = domain_name or traces.domain
     recorded = dict(traces.meta["domain_params"])
     if "num_rocks" in recorded:
         recorded["rocks"] = recorded.pop("num_rocks")
     params = {k: v for k, v in recorded.items()
-              if k in domains.DOMAINS[traces.domain][2] and v is not None}
+              if k in domains.spec(name).options and v is not None}
     if traces.domain == "rocksample" and params.get("layout"):
         params = {"layout": params["layout"]}
-    return domains.make(traces.domain, **params)
+    domain = domains.make(name, **params)
+    if domain.name != traces.domain:
+        raise ValueError(f"--domain {domain_name} but {source} holds {traces.domain}")
+    return domain
 
 
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
