@@ -189,9 +189,10 @@ class Sweep:
             return Cell(settings=settings, sweep=self.name, extra={"batch": None})
         knowledge = s["knowledge"]
         rules = None
-        if knowledge.startswith("rules"):
-            rules = knowledge.partition(":")[2] or next(iter(self.rules))
-            s["knowledge"] = "rules:" + rules
+        if knowledge.startswith(("rules", "policy")):
+            base, _, rules = knowledge.partition(":")
+            rules = rules or next(iter(self.rules))
+            s["knowledge"] = f"{base}:{rules}"
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
         s.update(dict.fromkeys(ignored_prior_settings(knowledge, s["prior_form"])))
@@ -452,11 +453,16 @@ def _check_values(sweep: Sweep) -> None:
 
 
 def _check_knowledge(knowledge: Any, rules: dict) -> None:
-    if not isinstance(knowledge, str) or not (knowledge in BASIC_KNOWLEDGE
-                                              or knowledge.split(":")[0] == "rules"):
+    """`knowledge` is basic, rules:NAME of a [rules] set, or policy:NAME: the policy network
+    trained on the traces and selection of the learned rule set NAME."""
+    if not isinstance(knowledge, str) or not (knowledge in BASIC_KNOWLEDGE or knowledge.split(
+            ":")[0] in ("rules", "policy")):
         raise ValueError(f"unknown knowledge {knowledge!r}; choose from pure, legal, "
-                         "preferred, rules:NAME")
+                         "preferred, rules:NAME, policy:NAME")
     name = knowledge.partition(":")[2]
+    if knowledge.startswith("policy") and not (name in rules and rules[name].recipe):
+        raise ValueError(f"knowledge {knowledge!r} needs a learned rule set of [rules] "
+                         "(one with a traces recipe): the policy trains on its examples")
     if knowledge == "rules" and len(rules) != 1:
         raise ValueError("knowledge 'rules' needs exactly one rule set in [rules]; "
                          "name one as rules:NAME")
@@ -722,17 +728,23 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
 
     s = cell.settings
     domain = domain_of(context.sweep, s)
-    rules = None
-    if s["rules"]:
+    rules = policy = None
+    knowledge = s["knowledge"].partition(":")[0]
+    if knowledge == "rules":
         ruleset = context.sweep.rules[s["rules"]]
         rules = RulePrior.from_file(rules_path(ruleset, context), domain.signature,
                                     domain.num_actions, s["rules_engine"],
                                     consts=dict(ruleset.consts), verify=context.verify)
+    if knowledge == "policy":
+        from pomcp_jax.neural import PolicyPrior
+
+        policy = PolicyPrior.from_file(
+            learned_path(context.sweep.rules[s["rules"]], context, "policy"), domain.name,
+            domain.signature, domain.num_actions)
     config = PlannerConfig(
-        num_simulations=s["sims"], num_particles=s["particles"],
-        tree_knowledge="rules" if s["rules"] else s["knowledge"],
+        num_simulations=s["sims"], num_particles=s["particles"], tree_knowledge=knowledge,
         rollout_knowledge=s["rollout_knowledge"], exploration=s["exploration"],
-        rules=rules, max_depth=s["max_depth"],
+        rules=rules, policy=policy, max_depth=s["max_depth"],
         **{k: s[k] for k in PRIOR_KEYS if s[k] is not None})
     evaluation = evaluate(domain, config, seed=s["seed"], episodes=s["episodes"],
                           batch=cell.extra.get("batch"), first_episode=s["first_episode"],
@@ -813,30 +825,52 @@ def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False)
 
 
 def learn_argv(domain: str, options: dict, traces: str, learn: dict, out: str) -> list[str]:
-    argv = ["learn", *domain_argv(domain, options), "--traces", traces, "--out", out]
-    if learn.get("select") and learn["select"] != "above_mean":
-        argv += ["--select", learn["select"].replace("_", "-")]
-    if learn.get("fraction") not in (None, 1, 1.0):
-        argv += ["--fraction", str(learn["fraction"]), "--seed", str(learn.get("seed", 0))]
+    argv = ["learn", *domain_argv(domain, options), "--traces", traces, "--out", out,
+            *_selection_argv(learn)]
     for key in ("max_body", "conflict_limit", "time_limit", "bias"):
         if learn.get(key) is not None:
             argv += ["--" + key.replace("_", "-"), str(learn[key])]
     return argv + [str(a) for a in learn.get("extra", [])]
 
 
-def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int) -> str:
-    """The rule file learned by `recipe` ({traces, learn}), learned once and reused."""
+def policy_argv(domain: str, options: dict, traces: str, learn: dict, out: str) -> list[str]:
+    """`train-policy` on the steps `learn_argv` would learn from (its selection and
+    fraction; the learner's own options do not apply)."""
+    return ["train-policy", *domain_argv(domain, options), "--traces", traces, "--out", out,
+            *_selection_argv(learn)]
+
+
+def _selection_argv(learn: dict) -> list[str]:
+    """The options that choose the learning examples (episodes, then a share of steps)."""
+    argv = []
+    if learn.get("select") and learn["select"] != "above_mean":
+        argv += ["--select", learn["select"].replace("_", "-")]
+    if learn.get("fraction") not in (None, 1, 1.0):
+        argv += ["--fraction", str(learn["fraction"]), "--seed", str(learn.get("seed", 0))]
+    return argv
+
+
+# what a learned rule set's recipe makes: (folder, file suffix, argv builder)
+_LEARNED = {"rules": ("rules", ".lp", learn_argv),
+            "policy": ("policies", ".npz", policy_argv)}
+
+
+def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int,
+                  what: str = "rules") -> str:
+    """The rule file (what="rules") or policy network file (what="policy") learned by
+    `recipe` ({traces, learn}) from the same traces, made once and reused."""
+    folder, suffix, argv = _LEARNED[what]
     traces_recipe = trace_recipe(domain, options, recipe["traces"])
     options = traces_recipe["options"]  # the training domain
     key = {"domain": domain, "options": options, **recipe}
-    name = digest(key)[:16] + ".lp"
-    if made := _made(workdir, "rules", name):
+    name = digest(key)[:16] + suffix
+    if made := _made(workdir, folder, name):
         return made
-    path = os.path.join(workdir, "rules", name)
+    path = os.path.join(workdir, folder, name)
     traces = trace_file(traces_recipe, workdir, workers)
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path[:-3] + f".tmp{os.getpid()}.lp"
-    cli(learn_argv(domain, options, traces, recipe["learn"], tmp))
+    tmp = path[:-len(suffix)] + f".tmp{os.getpid()}{suffix}"
+    cli(argv(domain, options, traces, recipe["learn"], tmp))
     os.replace(tmp, path)
     return path
 
@@ -846,11 +880,16 @@ def rules_path(ruleset: RuleSet, context: Context) -> str:
     the sweep's fixed domain options, overridden by the recipe's traces.domain)."""
     if ruleset.path:
         return _find_file(ruleset.path, context.sweep.source)
+    return learned_path(ruleset, context, "rules")
+
+
+def learned_path(ruleset: RuleSet, context: Context, what: str) -> str:
+    """`learned_rules` of a learned rule set in the sweep's training domain."""
     sweep = context.sweep
     options = {k: sweep.fixed.get(k) for k in domain_options(sweep.domain)}
     options = {k: v for k, v in options.items() if v is not None}
     return learned_rules(ruleset.recipe, sweep.domain, options, context.workdir,
-                         context.workers)
+                         context.workers, what)
 
 
 def learn_cell(cell: Cell, context: Context) -> dict:

@@ -260,3 +260,40 @@ def test_train_policy_command_writes_a_policy_of_the_selected_steps(tmp_path, ca
     assert "kept 5 (above-mean), 150 steps" in capsys.readouterr().out
     _, _, meta = load_policy(out, "rocksample", SMALL.signature, SMALL.num_actions)
     assert meta["training"]["steps"] == 150 and meta["training"]["epochs"] <= 2
+
+
+SWEEP = """
+[sweep]
+name = "p"
+[domain]
+name = "rocksample"
+size = 7
+rocks = 4
+[planner]
+sims = 16
+[run]
+episodes = 1
+[rules]
+paper = "rules/rocksample_paper.lp"
+learned = {{ traces = {{ sims = 16, episodes = 2 }}, learn = {{ select = "below_mean" }} }}
+[grid]
+seed = [0]
+knowledge = [{knowledge}]
+"""
+
+
+def test_sweep_policy_knowledge_trains_on_a_learned_rule_sets_recipe(tmp_path):
+    from pomcp_jax import sweep as sweeps
+
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP.format(knowledge='"rules:learned", "policy:learned"'))
+    cells = sweeps.load(str(path)).cells()
+    assert [(c.settings["knowledge"], c.settings["rules"]) for c in cells] == [
+        ("rules:learned", "learned"), ("policy:learned", "learned")]
+    assert cells[0].id != cells[1].id
+    # the network trains on the steps the learner gets: the same selection options
+    assert sweeps.policy_argv("rocksample", {}, "t.npz", {"select": "below_mean"}, "p.npz")[
+        -2:] == ["--select", "below-mean"]
+    path.write_text(SWEEP.format(knowledge='"policy:paper"'))
+    with pytest.raises(ValueError, match="needs a learned rule set"):
+        sweeps.load(str(path))
