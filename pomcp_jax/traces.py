@@ -166,9 +166,16 @@ def save_traces(traces: Traces, path: str | os.PathLike, append: bool = False) -
                          ("feature", traces.features), ("state", traces.states)):
         for k, v in table.items():
             arrays[f"{group}/{k}"] = np.ascontiguousarray(v)
+    save_npz_atomically(path, arrays, ".trace-")
+    return traces
+
+
+def save_npz_atomically(path: str, arrays: dict[str, np.ndarray], prefix: str) -> None:
+    """`np.savez(path, **arrays)` through a temporary file (named `prefix`...) in the same
+    directory, moved over `path` once complete: a reader never sees half a file."""
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".trace-", suffix=".npz.tmp", dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".npz.tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **arrays)
@@ -179,7 +186,6 @@ def save_traces(traces: Traces, path: str | os.PathLike, append: bool = False) -
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-    return traces
 
 
 def load_traces(path: str | os.PathLike) -> Traces:

@@ -15,7 +15,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
 import zipfile
 
 import jax
@@ -24,6 +23,7 @@ import numpy as np
 from pomcp_jax.domain import Signature
 from pomcp_jax.neural.layout import FeatureLayout, feature_layout, structure
 from pomcp_jax.neural.network import Params, init_params
+from pomcp_jax.traces import save_npz_atomically
 
 FORMAT = "pomcp-jax-policy"
 VERSION = 1
@@ -36,17 +36,7 @@ def save_policy(path: str | os.PathLike, params: Params, meta: dict) -> None:
         json.dumps({"format": FORMAT, "version": VERSION, **meta}).encode(), np.uint8)}
     for leaf_path, leaf in jax.tree_util.tree_flatten_with_path(params)[0]:
         arrays["param/" + jax.tree_util.keystr(leaf_path)] = np.asarray(leaf, np.float32)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".policy-", suffix=".npz.tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    save_npz_atomically(path, arrays, ".policy-")
 
 
 def load_policy(path: str | os.PathLike, domain: str, signature: Signature,
