@@ -19,19 +19,34 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-# name -> (module, class, {option: help})
-DOMAINS: dict[str, tuple[str, str, dict[str, str]]] = {
+
+@dataclasses.dataclass(frozen=True)
+class Option:
+    """One option of a domain: its help text, its type (None: as given) and, if closed,
+    its choices."""
+
+    help: str
+    type: Callable[[Any], Any] | None = int
+    choices: tuple[str, ...] | None = None
+
+
+# name -> (module, class, {option: Option}): the registered domains and their options, read
+# by `make`, the command line (`--size`, ...) and the sweep configs' [domain] tables.
+DOMAINS: dict[str, tuple[str, str, dict[str, Option]]] = {
     "rocksample": ("domains.rocksample", "RockSample", {
-        "layout": "named layout: paper-12x4, paper-24x4, classic-7x8, classic-11x11",
-        "size": "grid size N (random instances)",
-        "rocks": "number of rocks M (random instances)",
-        "half_efficiency": "sensor half-efficiency distance H (default 20; 5 in paper layouts)",
+        "layout": Option("named layout: paper-12x4, paper-24x4, classic-7x8, classic-11x11",
+                         str),
+        "size": Option("grid size N (random instances)"),
+        "rocks": Option("number of rocks M (random instances)"),
+        "half_efficiency": Option("sensor half-efficiency distance H (default 20; 5 in "
+                                  "paper layouts)", float),
     }),
     "battery": ("domains.battery", "Battery", {
-        "length": "path length L (default 35)",
-        "guess_rounding": "guess(L,V) as floor(P(level >= L)) (cumulative, default) or as the "
-                          "sum of the floored per-level percentages (per-level, the authors' "
-                          "host program)",
+        "length": Option("path length L (default 35)"),
+        "guess_rounding": Option("guess(L,V) as floor(P(level >= L)) (cumulative, default) "
+                                 "or as the sum of the floored per-level percentages "
+                                 "(per-level, the authors' host program)", str,
+                                 ("cumulative", "per-level")),
     }),
     "tiger": ("domains.tiger", "Tiger", {}),
 }
@@ -51,12 +66,12 @@ class DomainSpec:
     Attributes:
       name: the name as given (`rocksample`, or `package.module:factory`).
       factory: `factory(**options) -> Domain`; None values are left out before the call.
-      options: option name -> help, the keyword options the factory takes.
+      options: option name -> Option, the keyword options the factory takes.
     """
 
     name: str
     factory: Callable[..., Any]
-    options: dict[str, str]
+    options: dict[str, Option]
 
 
 def spec(name: str) -> DomainSpec:
@@ -89,9 +104,16 @@ def spec(name: str) -> DomainSpec:
     except ValueError:  # a callable without a signature (some builtins): no options
         parameters = ()
     keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    options = {p.name: "" if p.default is inspect.Parameter.empty else f"default {p.default!r}"
+    options = {p.name: Option("" if p.default is inspect.Parameter.empty
+                              else f"default {p.default!r}", type=None)
                for p in parameters if p.kind in keyword}
     return DomainSpec(name, factory, options)
+
+
+def option_names(name: str) -> tuple[str, ...]:
+    """The option names of domain `name` (registered or `package.module:factory`), in
+    order."""
+    return tuple(spec(name).options)
 
 
 def _import(module_name: str, name: str):

@@ -11,7 +11,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 import tomllib
 
 import numpy as np
@@ -198,22 +197,19 @@ def test_an_empty_rule_file_warns_on_compile_and_verify_and_cannot_plan(tmp_path
     one_line_error(capsys, code, empty, "suggest no action")
 
 
-def test_a_50000_rule_file_verifies_500_contexts_within_30_seconds(tmp_path, capsys):
+@pytest.mark.slow  # about 20 s on an idle core; its time is benchmarks/verify.py's figure
+def test_a_50000_rule_file_verifies_500_contexts(tmp_path, capsys):
     lines = []
     for i in range(50_000):
         k = (i * 7) % 100
         lines.append(f"sample(R) :- guess(R,V), V >= {k}, not sampled(R)." if i % 2 else
                      f"check(R) :- guess(R,V), V <= {k}, dist(R,{i % 5}).")
     path = write(tmp_path, "huge.lp", "\n".join(lines) + "\n")
-    t0 = time.perf_counter()
     code = cli.main(["verify", path, *ROCKS, "--random", "500"])
-    seconds = time.perf_counter() - t0
     captured = capsys.readouterr()
     assert code == 0 and "disagreements: 0" in captured.out
     assert "verify: 250/500 contexts checked" in captured.err
     assert "verify: 500/500 contexts checked" in captured.err
-    print(f"50,000-rule verify of 500 contexts: {seconds:.1f} s")
-    assert seconds <= 30.0
 
 
 def test_planning_refuses_rules_clingo_disagrees_with_naming_a_context(monkeypatch, capsys):
@@ -239,14 +235,12 @@ def test_planning_refuses_rules_clingo_disagrees_with_naming_a_context(monkeypat
     assert "planned" in capsys.readouterr().err and planned  # --no-verify goes on to plan
 
 
-def test_pre_planning_check_is_well_under_a_second_for_the_shipped_files():
+def test_the_pre_planning_check_passes_the_shipped_files():
+    # Its time per file is a figure of benchmarks/verify.py.
     for path, domain in (("rules/rocksample_paper.lp", domains.make("rocksample",
                                                                     layout="paper-12x4")),
                          ("rules/battery_authors.lp", domains.make("battery", length=75))):
-        compiled = compile_rules(path, domain.signature, domain.num_actions)
-        t0 = time.perf_counter()
-        check_before_planning(compiled)
-        assert time.perf_counter() - t0 < 1.0, path
+        check_before_planning(compile_rules(path, domain.signature, domain.num_actions))
 
 
 def test_rule_paths_resolve_alike_for_every_command(tmp_path, monkeypatch, capsys):
@@ -290,12 +284,12 @@ def test_option_syntax_errors_are_one_line_too(argv, names, capsys):
     one_line_error(capsys, stop.value.code, *names, "--help")
 
 
-def test_a_configuration_too_big_for_memory_is_refused_with_the_figure(capsys):
-    t0 = time.perf_counter()
+def test_a_configuration_too_big_for_memory_is_refused_with_the_figure(monkeypatch, capsys):
+    monkeypatch.setattr(EVALUATE, "evaluate", _no_planning)  # refused before any planning
     err = one_line_error(capsys, cli.main(["run", "--domain", "rocksample", "--size",
                                            "100000", "--rocks", "4", "--no-progress"]),
                          "GB", "100,000 x 100,000")
-    assert "needs at least" in err and time.perf_counter() - t0 < 5.0
+    assert "needs at least" in err
 
 
 def test_one_particle_runs_with_a_warning(monkeypatch, capsys):
@@ -307,14 +301,13 @@ def test_one_particle_runs_with_a_warning(monkeypatch, capsys):
 
 @pytest.mark.parametrize("command", [["run", "--domain", "tiger"],
                                      ["compare", "--domain", "battery"]])
-def test_bad_json_paths_are_refused_before_any_work(command, tmp_path, capsys):
-    t0 = time.perf_counter()
+def test_bad_json_paths_are_refused_before_any_work(command, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(EVALUATE, "evaluate", _no_planning)  # an error naming --json first
     one_line_error(capsys, cli.main([*command, "--json", str(tmp_path), "--no-progress"]),
                    "--json", str(tmp_path), "directory")
     blocker = write(tmp_path, "file", "x")
     one_line_error(capsys, cli.main([*command, "--json", f"{blocker}/out.json",
                                      "--no-progress"]), "--json", "not a directory")
-    assert time.perf_counter() - t0 < 5.0  # nothing was compiled or played
 
 
 def test_sweep_and_trace_outputs_are_checked_first(tmp_path, capsys):

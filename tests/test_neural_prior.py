@@ -291,9 +291,6 @@ def test_sweep_policy_knowledge_trains_on_a_learned_rule_sets_recipe(tmp_path):
     assert [(c.settings["knowledge"], c.settings["rules"]) for c in cells] == [
         ("rules:learned", "learned"), ("policy:learned", "learned")]
     assert cells[0].id != cells[1].id
-    # the network trains on the steps the learner gets: the same selection options
-    assert sweeps.policy_argv("rocksample", {}, "t.npz", {"select": "below_mean"}, "p.npz")[
-        -2:] == ["--select", "below-mean"]
     path.write_text(SWEEP.format(knowledge='"policy:paper"'))
     with pytest.raises(ValueError, match="needs a learned rule set"):
         sweeps.load(str(path))

@@ -11,6 +11,7 @@ import sys
 from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
 from pomcp_jax.config import (
+    DEFAULT_SIMS,
     ROLLOUT_KNOWLEDGE,
     TREE_KNOWLEDGE,
     PlannerConfig,
@@ -18,21 +19,33 @@ from pomcp_jax.config import (
 )
 
 
+def _domain_name(text: str) -> str:
+    """A built-in domain or a plugin's package.module:factory (imported later, when used):
+    a misspelt built-in is an option error naming --domain."""
+    import domains
+
+    if ":" not in text and text not in domains.DOMAINS:
+        raise argparse.ArgumentTypeError(
+            f"unknown domain {text!r}; choose from {', '.join(domains.DOMAINS)} or give "
+            "your own as package.module:factory")
+    return text
+
+
 def add_domain_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
+    """`--domain` and every domain's options (`domains.DOMAINS`), e.g. `--size`."""
+    import domains
+
     g = parser.add_argument_group("domain")
-    g.add_argument("--domain", required=required, metavar="NAME",
+    g.add_argument("--domain", required=required, metavar="NAME", type=_domain_name,
                    help="the POMDP: rocksample, battery, tiger, or your own as "
                         "package.module:factory (docs/new_domain.md)")
-    g.add_argument("--layout", help="rocksample: paper-12x4, paper-24x4, classic-7x8, "
-                   "classic-11x11")
-    g.add_argument("--size", type=int, help="rocksample: grid size N (random instances)")
-    g.add_argument("--rocks", type=int, help="rocksample: number of rocks M")
-    g.add_argument("--half-efficiency", type=float, help="rocksample: sensor distance H")
-    g.add_argument("--length", type=int, help="battery: path length L")
-    g.add_argument("--guess-rounding", choices=("cumulative", "per-level"),
-                   help="battery: guess(L,V) as floor(P(level >= L)) (cumulative, default) "
-                        "or as the sum of floored per-level percentages (per-level, as the "
-                        "authors' host program computes it)")
+    added = set()
+    for name, (_, _, options) in domains.DOMAINS.items():
+        for option, spec in options.items():
+            if option not in added:  # an option two domains share is one flag
+                added.add(option)
+                g.add_argument("--" + option.replace("_", "-"), type=spec.type,
+                               choices=spec.choices, help=f"{name}: {spec.help}")
 
 
 def domain_from_args(args: argparse.Namespace):
@@ -42,36 +55,17 @@ def domain_from_args(args: argparse.Namespace):
 
     flags = set().union(*(options for _, _, options in domains.DOMAINS.values()))
     given = {k for k in flags if getattr(args, k, None) is not None}
-    foreign = given - set(domains.spec(args.domain).options)
+    foreign = given - set(domains.option_names(args.domain))
     if foreign:
         names = ", ".join("--" + f.replace("_", "-") for f in sorted(foreign))
         raise ValueError(f"{names} does not apply to domain {args.domain!r}")
     return domains.make(args.domain, **{k: getattr(args, k) for k in given})
 
 
-def domain_of_traces(traces, source: str, domain_name: str | None = None):
-    """The domain a trace file was recorded on (its `domain_params`); `domain_name` (a
-    --domain option, needed for a plugin's traces, which record its domain's name only)
-    must agree with the file's."""
-    import domains
-
-    name = domain_name or traces.domain
-    recorded = dict(traces.meta["domain_params"])
-    if "num_rocks" in recorded:
-        recorded["rocks"] = recorded.pop("num_rocks")
-    params = {k: v for k, v in recorded.items()
-              if k in domains.spec(name).options and v is not None}
-    if traces.domain == "rocksample" and params.get("layout"):
-        params = {"layout": params["layout"]}
-    domain = domains.make(name, **params)
-    if domain.name != traces.domain:
-        raise ValueError(f"--domain {domain_name} but {source} holds {traces.domain}")
-    return domain
-
-
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("planner")
-    g.add_argument("--sims", type=int, default=4096, help="simulations per step (4096)")
+    g.add_argument("--sims", type=int, default=DEFAULT_SIMS,
+                   help=f"simulations per step ({DEFAULT_SIMS})")
     g.add_argument("--particles", type=int, help="belief particles (default = --sims)")
     g.add_argument("--tree-knowledge", default="legal", choices=TREE_KNOWLEDGE)
     g.add_argument("--rollout-knowledge", choices=ROLLOUT_KNOWLEDGE,
@@ -85,6 +79,15 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     add_prior_arguments(g)
     g.add_argument("--exploration", type=float, help="UCB constant c (default: reward range)")
     g.add_argument("--max-depth", type=int, help="simulation horizon (default: domain's)")
+    add_sim_batch_argument(g)
+
+
+def add_sim_batch_argument(group) -> None:
+    group.add_argument(
+        "--sim-batch", type=int, default=1, metavar="K",
+        help="simulations run together within one tree: K descents under a virtual loss, "
+             "then their K rollouts vmapped (1: sequential POMCP, the default; must divide "
+             "--sims)")
 
 
 def add_policy_arguments(group) -> None:
@@ -210,7 +213,7 @@ def config_from_args(args: argparse.Namespace, domain, **overrides) -> PlannerCo
         exploration=args.exploration, prior_form=args.prior_form,
         prior_count=args.prior_count, prior_value=args.prior_value,
         prior_depth=args.prior_depth, rules=rules, policy=policy, max_depth=args.max_depth,
-        **overrides)
+        sim_batch=args.sim_batch, **overrides)
     return checked(config.validate(domain), domain, getattr(args, "batch", None))
 
 
@@ -229,8 +232,8 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 
 # flag -> (smallest allowed value, largest or None); checked for every command that has it
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
-               "sims": (1, None), "particles": (1, None), "batch": (1, None),
-               "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "sims": (1, None), "particles": (1, None), "sim_batch": (1, None),
+               "batch": (1, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
                "size": (1, None), "rocks": (1, None), "policy_top": (1, None)}
 _FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency",
            "policy_threshold")

@@ -9,21 +9,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-import numpy as np
-
 from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_policy_arguments,
     add_prior_arguments,
     add_rules_arguments,
     add_run_arguments,
+    add_sim_batch_argument,
     checked,
     consts_from_args,
     policy_prior,
     rule_prior,
     write_json,
 )
-from pomcp_jax.plot import ci95_half_width
+from pomcp_jax.stats import mean_ci95
 
 HELP = ("paired comparison on the same instances: legal knowledge vs the rule prior and/or "
         "a policy network prior (defaults: paper-12x4, the paper's rules, 1024 simulations, "
@@ -39,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sims", type=int, default=1024, help="simulations per step (1024)")
     add_policy_arguments(parser)
     add_prior_arguments(parser)
+    add_sim_batch_argument(parser)
     parser.add_argument("--json", metavar="OUT", help="also write both summaries as JSON")
 
 
@@ -50,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
     if args.domain == "rocksample" and not (args.layout or args.size):
         args.layout = "paper-12x4"
     domain = domain_from_args(args)
-    legal = PlannerConfig(num_simulations=args.sims)
+    legal = PlannerConfig(num_simulations=args.sims, sim_batch=args.sim_batch)
     guided = dataclasses.replace(
         legal, prior_form=args.prior_form, prior_count=args.prior_count,
         prior_value=args.prior_value, prior_depth=args.prior_depth)
@@ -91,8 +91,7 @@ def format_comparison(runs: dict) -> str:
                      f"{s['sims_per_s']:>10,.0f}")
     (a_name, a), (b_name, b) = list(runs.items())[-2:]
     diff = b.results.discounted_return - a.results.discounted_return
-    half = ci95_half_width(diff.std(ddof=1) if len(diff) > 1 else 0.0, len(diff))
-    lines.append(f"paired difference {b_name} - {a_name}: {np.mean(diff):+.2f} "
-                 f"(95% CI {np.mean(diff) - half:+.2f} .. {np.mean(diff) + half:+.2f},"
-                 f" n={len(diff)})")
+    mean, low, high = mean_ci95(diff)
+    lines.append(f"paired difference {b_name} - {a_name}: {mean:+.2f} "
+                 f"(95% CI {low:+.2f} .. {high:+.2f}, n={len(diff)})")
     return "\n".join(lines)

@@ -44,21 +44,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from pomcp_jax.commands._common import domain_of_traces, write_json
-    from pomcp_jax.neural import TrainOptions, policy_meta, save_policy, train_policy
-    from pomcp_jax.traces import load_traces
+    from pomcp_jax.commands._common import write_json
+    from pomcp_jax.neural import TrainOptions, train_policy_file
 
     check_output(args.out, "--out")
     options = TrainOptions(hidden=args.hidden, learning_rate=args.learning_rate,
                            weight_decay=args.weight_decay, max_epochs=args.epochs,
                            patience=args.patience, seed=args.seed)
-    traces = load_traces(args.traces)
-    domain = domain_of_traces(traces, args.traces, args.domain)
-    trained = train_policy(traces, domain.signature, domain.num_actions, args.select,
-                           args.quantile, args.fraction, args.seed, options)
-    meta = policy_meta(trained, traces.meta, domain.signature, options)
-    meta["training"]["traces"] = args.traces
-    save_policy(args.out, trained.params, meta)
+    trained = train_policy_file(args.traces, args.out, args.select, args.quantile,
+                                args.fraction, args.seed, options, args.domain)
     i = trained.info
     print(f"{args.traces}: {i['episodes']} episodes, kept {i['episodes_kept']} "
           f"({i['selection']}), {i['steps']} steps ({i['train_steps']} train, "
@@ -67,5 +61,5 @@ def main(args: argparse.Namespace) -> int:
           f"{100 * i['held_out_accuracy']:.1f} % held out; {i['seconds']:.1f} s; "
           f"wrote {args.out}")
     if args.json:
-        write_json(args.json, meta["training"])
+        write_json(args.json, trained.info)
     return 0

@@ -177,3 +177,22 @@ def policy_meta(trained: TrainedPolicy, traces_meta: dict, signature: Signature,
             "scales": trained.layout.scales, "hidden": options.hidden,
             "training": {**trained.info, "options": dataclasses.asdict(options),
                          "versions": versions()}}
+
+
+def train_policy_file(traces_path: str, out: str, select: str = "above-mean",
+                      quantile: float | None = None, fraction: float = 1.0, seed: int = 0,
+                      options: TrainOptions = TrainOptions(), domain_name: str | None = None
+                      ) -> TrainedPolicy:
+    """`train_policy` on the trace file at `traces_path` (its own domain, or `domain_name`
+    for a plugin's), written to the policy file `out` (`policy_file`)."""
+    from pomcp_jax.neural.policy_file import save_policy
+    from pomcp_jax.traces import domain_of, load_traces
+
+    traces = load_traces(traces_path)
+    domain = domain_of(traces, domain_name)
+    trained = train_policy(traces, domain.signature, domain.num_actions, select, quantile,
+                           fraction, seed, options)
+    meta = policy_meta(trained, traces.meta, domain.signature, options)
+    meta["training"]["traces"] = traces_path
+    save_policy(out, trained.params, meta)
+    return trained
