@@ -20,8 +20,9 @@ many random instances:
 * examples (per clingo pool, `select`): examples with the same columns merge (weights add);
   a positive example no rule derives is a constant cost, a counterexample no rule violates
   a constant 0;
-* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`)
-  is >= the cost F of a known hypothesis, no H containing r beats it;
+* bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`,
+  `bounds.relative_bounds`) is >= the cost F of a known hypothesis, no H containing r
+  beats it;
 * dominated: d dominates r when good[d] >= good[r], bad[d] <= bad[r], len(d) <= len(r)
   (ties broken by index): swapping r for d in any H is no worse.
 
@@ -35,6 +36,7 @@ import dataclasses
 import numpy as np
 
 from pomcp_jax.learn.coverage import pack, popcount_weight, row_keys, weight_planes
+from pomcp_jax.learn.select import merge_examples as merge_columns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,6 +113,16 @@ def from_bool(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight, le
               penalty: int) -> Problem:
     """A Problem from bool[R, E] coverage (tests, small instances)."""
     return problem(pack(pos), pack(bad), positive, weight, length, penalty)
+
+
+def merge_examples(p: Problem) -> Problem:
+    """The same problem on fewer examples: those with identical columns over p's candidates
+    merged (weights add), a positive example no candidate derives moved into the constant
+    and a counterexample no candidate violates dropped (`select.merge_examples`). Every H
+    costs the same in both."""
+    good, bad, positive, weight, lost = merge_columns(*p.unpacked(), p.positive, p.weight)
+    return dataclasses.replace(p, good=pack(good), bad=pack(bad), positive=positive,
+                               weight=weight, constant=p.constant + p.penalty * lost)
 
 
 def drop_unpaying(p: Problem) -> Problem:
