@@ -20,7 +20,8 @@ from pomcp_jax.commands._common import (
 )
 
 HELP = ("play episodes with a rule prior and print, per real step, the root features as ASP "
-        "facts, the suggested actions, the rules that fired and the action taken")
+        "facts, the suggested actions, the rules that fired and the action taken (with "
+        "--tree-knowledge policy: the policy's probabilities and suggested set)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,12 +51,14 @@ def main(args: argparse.Namespace) -> int:
     from pomcp_jax.asp.host import undeclared
     from pomcp_jax.evaluate import evaluate
 
-    if not args.rules:
-        raise ValueError("explain needs --rules FILE")
+    if not (args.rules or args.policy):
+        raise ValueError("explain needs --rules FILE (or --tree-knowledge policy --policy "
+                         "FILE)")
     tree_base = _tree_base(args)
     domain = domain_from_args(args)
     config = config_from_args(args, domain, record_features=True)
-    rules = compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
+    rules = (compile_rules(args.rules, domain.signature, consts=consts_from_args(args))
+             if args.rules else None)
     if args.first_episode < 0:
         raise ValueError(f"--first-episode must be >= 0, got {args.first_episode}")
     run = evaluate(domain, config, seed=args.seed, episodes=args.episodes, workers=1,
@@ -67,12 +70,15 @@ def main(args: argparse.Namespace) -> int:
               f"{r.steps[e]} steps, knowledge {config.tree_knowledge}")
         for t in range(int(r.steps[e])):
             features = {k: v[e, t] for k, v in r.features.items()}
-            mask, derived = rules.evaluate({k: np.asarray(v)[None] for k, v in
-                                            features.items()}, np)
-            suggested = [names[a] for a in np.flatnonzero(mask[0])]
             print(f"step {t}: took {names[r.actions[e, t]]} -> reward {r.rewards[e, t]:g}, "
                   f"observation {r.observations[e, t]}")
             print(f"  features: {context_facts(features, domain.signature)}")
+            if rules is None:
+                print("  " + _policy_line(config.policy, features, names))
+                continue
+            mask, derived = rules.evaluate({k: np.asarray(v)[None] for k, v in
+                                            features.items()}, np)
+            suggested = [names[a] for a in np.flatnonzero(mask[0])]
             hidden = undeclared(dict(rules.declared), domain.signature, features)
             if hidden:
                 print(f"  not declared #external (false for the rules): {', '.join(hidden)}")
@@ -86,6 +92,16 @@ def main(args: argparse.Namespace) -> int:
     if tree_base:
         _write_tree(tree_base, args, domain, config, rules, r)
     return 0
+
+
+def _policy_line(policy, features: dict, names: tuple[str, ...]) -> str:
+    """The policy's probabilities (all actions; the search restricts them to the legal
+    ones) and the top-ranked actions, for one step."""
+    import jax
+
+    probs = np.asarray(jax.nn.softmax(policy.logits(features)))
+    ranked = np.argsort(-probs)[:3]
+    return "policy: " + ", ".join(f"{names[a]} {probs[a]:.2f}" for a in ranked)
 
 
 def _tree_base(args: argparse.Namespace) -> str | None:
@@ -120,7 +136,7 @@ def _write_tree(base: str, args: argparse.Namespace, domain, config, rules, r) -
                     prior_visits=config.pseudo_visits[0])
     features = {k: v[0, step] for k, v in r.features.items()}
     fired = [f"{loc}: " + ", ".join(_atom(head, a) for a in atoms)
-             for loc, head, atoms in rules.fired(features)]
+             for loc, head, atoms in (rules.fired(features) if rules else [])]
     taken = names[int(r.actions[0, step])]
     doc = {"episode": episode, "step": step, "action_taken": taken,
            "action_chosen_from_tree": names[chosen], "rules_fired": fired, **doc}

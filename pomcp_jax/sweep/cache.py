@@ -62,29 +62,41 @@ def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False)
     return path
 
 
-def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int) -> str:
-    """The rule file learned by `recipe` ({traces, learn}), learned once and reused."""
+def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int,
+                  what: str = "rules") -> str:
+    """The rule file (what="rules") or the policy network file (what="policy") learned by
+    `recipe` ({traces, learn}) from the same traces and examples, made once and reused."""
     from pomcp_jax.learn.rule_file import learn_rule_file
 
     traces_recipe = trace_recipe(domain, options, recipe["traces"])
     options = traces_recipe["options"]  # the training domain
     key = {"domain": domain, "options": options, **recipe}
-    name = digest(key)[:16] + ".lp"
-    if found := made(workdir, "rules", name):
+    folder, suffix = ("rules", ".lp") if what == "rules" else ("policies", ".npz")
+    name = digest(key)[:16] + suffix
+    if found := made(workdir, folder, name):
         return found
-    path = os.path.join(workdir, "rules", name)
+    path = os.path.join(workdir, folder, name)
     traces = trace_file(traces_recipe, workdir, workers)
     tmp = _temporary(path)
-    learn_rule_file(traces, tmp, learn_options(recipe["learn"]), domain_name=domain)
+    if what == "rules":
+        learn_rule_file(traces, tmp, learn_options(recipe["learn"]), domain_name=domain)
+    else:
+        from pomcp_jax.neural import train_policy_file
+
+        learn = learn_options(recipe["learn"])
+        train_policy_file(traces, tmp, learn.select, learn.quantile, learn.fraction,
+                          learn.seed, domain_name=domain)
     os.replace(tmp, path)
     return path
 
 
-def rules_path(ruleset: RuleSet, sweep: Sweep, workdir: str, workers: int) -> str:
-    """The file of a rule set; a learned one is learned on first use (training domain =
-    the sweep's fixed domain options, overridden by the recipe's traces.domain)."""
+def rules_path(ruleset: RuleSet, sweep: Sweep, workdir: str, workers: int,
+               what: str = "rules") -> str:
+    """The file of a rule set, or (what="policy") of the policy network trained on a learned
+    one's examples; a learned one is made on first use (training domain = the sweep's fixed
+    domain options, overridden by the recipe's traces.domain)."""
     if ruleset.path:
         return find_file(ruleset.path, sweep.source)
     options = {k: sweep.fixed.get(k) for k in domains.option_names(sweep.domain)}
     options = {k: v for k, v in options.items() if v is not None}
-    return learned_rules(ruleset.recipe, sweep.domain, options, workdir, workers)
+    return learned_rules(ruleset.recipe, sweep.domain, options, workdir, workers, what)

@@ -141,18 +141,25 @@ def evaluate_cell(cell: Cell, context: Context) -> dict:
 
     s = cell.settings
     domain = domain_of(context.sweep, s)
-    rules = None
-    if s["rules"]:
+    rules = policy = None
+    knowledge = s["knowledge"].partition(":")[0]
+    if knowledge == "rules":
         ruleset = context.sweep.rules[s["rules"]]
         path = rules_path(ruleset, context.sweep, context.workdir, context.workers)
         rules = RulePrior.from_file(path, domain.signature,
                                     domain.num_actions, s["rules_engine"],
                                     consts=dict(ruleset.consts), verify=context.verify)
+    if knowledge == "policy":
+        from pomcp_jax.neural import PolicyPrior
+
+        path = rules_path(context.sweep.rules[s["rules"]], context.sweep, context.workdir,
+                          context.workers, what="policy")
+        policy = PolicyPrior.from_file(path, domain.name, domain.signature,
+                                       domain.num_actions)
     config = PlannerConfig(
-        num_simulations=s["sims"], num_particles=s["particles"],
-        tree_knowledge="rules" if s["rules"] else s["knowledge"],
+        num_simulations=s["sims"], num_particles=s["particles"], tree_knowledge=knowledge,
         rollout_knowledge=s["rollout_knowledge"], exploration=s["exploration"],
-        rules=rules, max_depth=s["max_depth"],
+        rules=rules, policy=policy, max_depth=s["max_depth"],
         **{k: s[k] for k in PRIOR_KEYS if s[k] is not None})
     evaluation = evaluate(domain, config, seed=s["seed"], episodes=s["episodes"],
                           batch=cell.extra.get("batch"), first_episode=s["first_episode"],

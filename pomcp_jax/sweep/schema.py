@@ -14,7 +14,8 @@ Config format (see experiments/README.md):
               rules_engine)
     [run]     episodes, first_episode, seed, batch
     [rules]   NAME = "file.lp", NAME = {file = "x.lp", const = {n = 4}} (clingo's -c) or
-              NAME = {learn recipe}; knowledge "rules:NAME" uses it
+              NAME = {learn recipe}; knowledge "rules:NAME" uses it ("policy:NAME", a
+              learned one's policy network)
     [traces]  / [learn]  the learning step (learn sweeps and learned rule sets)
     [grid]    axes: a non-empty list per setting; the last listed varies fastest
     [plot]    x, y, baseline, title, log2
@@ -173,9 +174,10 @@ class Sweep:
             return Cell(settings=settings, sweep=self.name, extra={"batch": None})
         knowledge = s["knowledge"]
         rules = None
-        if knowledge.startswith("rules"):
-            rules = knowledge.partition(":")[2] or next(iter(self.rules))
-            s["knowledge"] = "rules:" + rules
+        if knowledge.startswith(("rules", "policy")):
+            base, _, rules = knowledge.partition(":")
+            rules = rules or next(iter(self.rules))
+            s["knowledge"] = f"{base}:{rules}"
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
         s.update(dict.fromkeys(ignored_prior_settings(knowledge, s["prior_form"])))
@@ -482,11 +484,16 @@ def _check_values(sweep: Sweep) -> None:
 
 
 def _check_knowledge(knowledge: Any, rules: dict) -> None:
-    if not isinstance(knowledge, str) or not (knowledge in BASIC_KNOWLEDGE
-                                              or knowledge.split(":")[0] == "rules"):
+    """`knowledge` is basic, rules:NAME of a [rules] set, or policy:NAME: the policy network
+    trained on the traces and example selection of the learned rule set NAME."""
+    if not isinstance(knowledge, str) or not (knowledge in BASIC_KNOWLEDGE or knowledge.split(
+            ":")[0] in ("rules", "policy")):
         raise ValueError(f"unknown knowledge {knowledge!r}; choose from pure, legal, "
-                         "preferred, rules:NAME")
+                         "preferred, rules:NAME, policy:NAME")
     name = knowledge.partition(":")[2]
+    if knowledge.startswith("policy") and not (name in rules and rules[name].recipe):
+        raise ValueError(f"knowledge {knowledge!r} needs a learned rule set of [rules] "
+                         "(one with a traces recipe): the policy trains on its examples")
     if knowledge == "rules" and len(rules) != 1:
         raise ValueError("knowledge 'rules' needs exactly one rule set in [rules]; "
                          "name one as rules:NAME")
