@@ -7,8 +7,9 @@ import os
 
 import pytest
 
-from pomcp_jax import cli, study
+from pomcp_jax import cli
 from pomcp_jax import sweep as sweeps
+from pomcp_jax.sweep import study
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ('[sweep]\nname = "{name}"\n[domain]\nname = "tiger"\n[run]\nepisodes = 2\n'

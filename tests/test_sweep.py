@@ -12,7 +12,7 @@ import pytest
 
 from pomcp_jax import cli, study, traces
 from pomcp_jax import sweep as sweeps
-from pomcp_jax.sweep import schema
+from pomcp_jax.sweep import identity
 
 CONFIG = """
 [sweep]
@@ -340,7 +340,7 @@ def test_a_rule_files_identity_ignores_comments_and_spacing_but_not_rules():
     base = 'east :- target(R). % the exit\nsample(R) :- dist(R,0), guess(R,"% 90").\n'
     annotated = '%* why these rules *%\neast   :-  target(R).\n\n% a note\n' \
                 'sample(R) :- dist(R,0), guess(R,"% 90"). % kept\n'
-    assert schema.rules_identity(base) == schema.rules_identity(annotated)
-    assert schema.rules_identity(base) != schema.rules_identity(base.replace("% 90", "%90"))
-    assert schema.rules_identity(base) != schema.rules_identity(base.replace("0)", "1)"))
-    assert schema.rules_identity(base) != schema.rules_identity(base, (("n", 4),))
+    assert identity.rules_identity(base) == identity.rules_identity(annotated)
+    assert identity.rules_identity(base) != identity.rules_identity(base.replace("% 90", "%90"))
+    assert identity.rules_identity(base) != identity.rules_identity(base.replace("0)", "1)"))
+    assert identity.rules_identity(base) != identity.rules_identity(base, (("n", 4),))

@@ -37,7 +37,7 @@ def default_out(sweep_name: str, quick: bool, folder: str = "results") -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from pomcp_jax import study
+    from pomcp_jax.sweep import study
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")

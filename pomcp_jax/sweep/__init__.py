@@ -14,6 +14,7 @@ The library calls `evaluate`, the trace writer (`pomcp_jax.traces.record`) and t
 """
 
 from pomcp_jax.sweep.cache import learned_rules, made, rules_path, trace_file
+from pomcp_jax.sweep.identity import canonical, digest, rules_identity
 from pomcp_jax.sweep.runner import (
     CellRunner,
     Context,
@@ -31,8 +32,6 @@ from pomcp_jax.sweep.schema import (
     Cell,
     RuleSet,
     Sweep,
-    canonical,
-    digest,
     from_dict,
     ignored_prior_settings,
     learn_options,
@@ -57,6 +56,7 @@ __all__ = [
     "Report", "Results", "RuleSet", "Sweep", "append_line", "canonical", "check_compatible",
     "digest", "domain_of", "evaluate_cell", "format_line", "from_dict",
     "ignored_prior_settings", "learn_cell", "learn_options", "learned_rules", "load",
-    "locked", "made", "normalized", "parse_number", "parse_only", "read_results", "rules_path",
+    "locked", "made", "normalized", "parse_number", "parse_only", "read_results", "rules_identity",
+    "rules_path",
     "run", "select", "trace_file", "trace_recipe", "workdir_of", "write_meta",
 ]

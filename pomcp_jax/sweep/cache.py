@@ -11,7 +11,8 @@ import glob
 import os
 
 import domains
-from pomcp_jax.sweep.schema import RuleSet, Sweep, digest, find_file, learn_options, trace_recipe
+from pomcp_jax.sweep.identity import digest
+from pomcp_jax.sweep.schema import RuleSet, Sweep, find_file, learn_options, trace_recipe
 
 
 def made(workdir: str, kind: str, name: str) -> str | None:

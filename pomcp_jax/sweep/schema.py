@@ -24,11 +24,8 @@ Config format (see experiments/README.md):
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
-import json
 import os
-import re
 import tomllib
 from typing import Any
 
@@ -36,6 +33,7 @@ import domains
 from pomcp_jax import shipped
 from pomcp_jax.config import DEFAULT_SIMS, PRIOR_FORM_DEFAULTS
 from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
+from pomcp_jax.sweep.identity import canonical, digest, rules_identity
 
 KINDS = ("evaluate", "learn")
 TABLES = ("sweep", "domain", "planner", "run", "rules", "traces", "learn", "grid", "plot",
@@ -267,33 +265,6 @@ def normalized(settings: dict) -> dict:
         if isinstance(out.get(key), int) and not isinstance(out.get(key), bool):
             out[key] = float(out[key])
     return out
-
-
-def canonical(obj: Any) -> str:
-    """JSON with sorted keys and no whitespace: the text a hash is taken of."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
-
-
-def digest(obj: Any) -> str:
-    text = obj if isinstance(obj, str) else canonical(obj)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-# What carries no meaning in ASP: comments (outside string literals) and spacing.
-_ASP_SPACING = re.compile(r'("(?:\\.|[^"\\])*")|(?:\s|%\*.*?\*%|%[^\n]*)+', re.DOTALL)
-
-
-def program_text(text: str) -> str:
-    """A rule file's text without its comments, each run of space and comments one space:
-    what its identity is taken of, so annotating a rule file keeps the cells measured
-    with it."""
-    return _ASP_SPACING.sub(lambda m: m.group(1) or " ", text).strip()
-
-
-def rules_identity(text: str, consts: tuple[tuple[str, int], ...] = ()) -> str:
-    """The identity of a rule file's program (`program_text`) with its -c constants."""
-    program = program_text(text)
-    return digest(program + canonical(dict(consts))) if consts else digest(program)
 
 
 def load(path: str, quick: bool = False) -> Sweep:

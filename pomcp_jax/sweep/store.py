@@ -21,7 +21,8 @@ import os
 from collections.abc import Iterator
 from typing import Any
 
-from pomcp_jax.sweep.schema import Sweep, canonical
+from pomcp_jax.sweep.identity import canonical
+from pomcp_jax.sweep.schema import Sweep
 
 
 @dataclasses.dataclass(frozen=True)
