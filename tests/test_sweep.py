@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from pomcp_jax import cli, study, traces
+from pomcp_jax import cli, traces
 from pomcp_jax import sweep as sweeps
-from pomcp_jax.sweep import identity
+from pomcp_jax.sweep import identity, study
 
 CONFIG = """
 [sweep]
