@@ -28,7 +28,7 @@ from pomcp_jax import rng, stats
 from pomcp_jax import workers as workers_
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain
-from pomcp_jax.episode import EpisodeResult, episode_runner, sample_instances
+from pomcp_jax.episode import EpisodeResult, default_lanes, episode_runner, sample_instances
 from pomcp_jax.progress import Progress
 from pomcp_jax.workers import default_workers, worker_pool
 
@@ -92,14 +92,18 @@ def versions() -> dict[str, str]:
 
 def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
              batch: int | None = None, first_episode: int = 0, workers: int = 1,
-             progress: bool = True) -> Evaluation:
+             lanes: int | None = None, progress: bool = True) -> Evaluation:
     """Plays episodes first_episode .. first_episode + episodes - 1 with `config`.
 
     Args:
       seed: seeds the instances and the planner; episode i is the same for every `batch`
         and `workers`.
-      batch: episodes per jitted call (default: about episodes / (4 * workers), at most 8),
-        rounded up to a multiple of the device count.
+      batch: episodes per jitted call, rounded up to a multiple of lanes x devices
+        (default: lanes x devices where there are several lanes -- an accelerator's 64 --,
+        else about episodes / (4 * workers), at most 8, so that the workers' chunks stay
+        small towards the end).
+      lanes: episodes vmapped together per device (default `episode.default_lanes()`: 1 on
+        CPU, 64 on accelerators). The episodes are the same for every `lanes`.
       workers: processes to spread the chunks over, each pinned to one core. On CPU, XLA
         runs one executable on one thread even with several host devices, so processes are
         how a run uses every core (measured on 2 cores at 2^12 simulations, 50 episodes:
@@ -111,11 +115,15 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
         raise ValueError(f"workers must be >= 1, got {workers}")
     if batch is not None and batch < 1:
         raise ValueError(f"batch must be >= 1, got {batch}")
+    if lanes is not None and lanes < 1:
+        raise ValueError(f"lanes must be >= 1, got {lanes}")
     config = config.validate(domain)
-    batch = batch or max(1, min(8, math.ceil(episodes / (4 * workers))))
-    devices = len(jax.devices())
-    batch = devices * math.ceil(min(batch, episodes) / devices)
-    task = functools.partial(_run_chunk, domain, config, seed, batch, first_episode)
+    lanes = lanes or default_lanes()
+    step = lanes * len(jax.devices())  # a call's batch fills every lane of every device
+    if batch is None:
+        batch = step if lanes > 1 else max(1, min(8, math.ceil(episodes / (4 * workers))))
+    batch = step * math.ceil(min(batch, episodes) / step)
+    task = functools.partial(_run_chunk, domain, config, seed, batch, lanes, first_episode)
     chunks = chunk_sizes(episodes, batch, workers)
     starts = [0, *itertools.accumulate(chunks)][:-1]
     parts: dict[int, tuple] = {}
@@ -161,19 +169,19 @@ def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:
 
 
 @functools.lru_cache(maxsize=32)  # the bound of episode_runner's cache
-def compiled_episodes(domain: Domain, config: PlannerConfig, batch: int):
-    """`episode_runner(domain, config)` compiled for `batch` episodes, and the seconds that
-    took: compiled ahead (`.lower().compile()`) so that `evaluate` times compiling apart
+def compiled_episodes(domain: Domain, config: PlannerConfig, batch: int, lanes: int):
+    """`episode_runner(domain, config, lanes)` compiled for `batch` episodes, and the
+    seconds that took: compiled ahead (`.lower().compile()`) so that `evaluate` times compiling apart
     from running. Lowering reads only the arguments' shapes, so a dummy chunk serves."""
     key = rng.key(0)
     indices = jnp.zeros(batch, jnp.int32)
     t0 = time.perf_counter()
-    executable = episode_runner(domain, config).lower(
+    executable = episode_runner(domain, config, lanes).lower(
         key, indices, sample_instances(domain, key, indices)).compile()
     return executable, time.perf_counter() - t0
 
 
-def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
+def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int, lanes: int,
                first_episode: int, start: int, size: int
                ) -> tuple[EpisodeResult, float, float, float]:
     """Episodes start .. start + size - 1 (size <= batch) as one call of the batch-sized
@@ -183,7 +191,7 @@ def _run_chunk(domain: Domain, config: PlannerConfig, seed: int, batch: int,
     indices = jnp.asarray(np.where(slots < size, first_episode + start + slots, -1), jnp.int32)
     args = (key, indices, sample_instances(domain, key, indices))
     misses = compiled_episodes.cache_info().misses
-    executable, compile_s = compiled_episodes(domain, config, batch)
+    executable, compile_s = compiled_episodes(domain, config, batch, lanes)
     if compiled_episodes.cache_info().misses == misses:
         compile_s = 0.0  # compiled by an earlier chunk or call
     t0 = time.time()

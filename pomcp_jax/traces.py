@@ -139,8 +139,8 @@ class Recording:
 
 
 def record(domain, config, path: str | os.PathLike, *, seed: int, episodes: int,
-           batch: int | None = None, workers: int = 1, progress: bool = True,
-           append: bool = False) -> Recording:
+           batch: int | None = None, workers: int = 1, lanes: int | None = None,
+           progress: bool = True, append: bool = False) -> Recording:
     """Plays `episodes` episodes of `domain` with `config` and writes their trace to `path`
     (atomically; with `append`, after the episodes already there).
 
@@ -158,7 +158,7 @@ def record(domain, config, path: str | os.PathLike, *, seed: int, episodes: int,
     config = dataclasses.replace(config, record_features=True)
     t0 = time.time()
     evaluation = evaluate(domain, config, seed=seed, episodes=episodes, batch=batch,
-                          workers=workers, progress=progress)
+                          workers=workers, lanes=lanes, progress=progress)
     wall = time.time() - t0
     traces = save_traces(from_evaluation(evaluation, wall_s=wall), path, append=append)
     return Recording(traces=traces, evaluation=evaluation, wall_s=wall)

@@ -63,3 +63,14 @@ def test_lanes_1_2_8_play_identical_episodes():
         other_returns, other_actions = _episodes(lanes)
         np.testing.assert_array_equal(other_returns, returns)
         np.testing.assert_array_equal(other_actions, actions)
+
+
+def test_evaluate_plays_the_same_episodes_with_any_lanes():
+    from pomcp_jax.evaluate import evaluate
+
+    def returns(lanes):
+        run = evaluate(TIGER, CONFIG, seed=SEED, episodes=EPISODES, lanes=lanes,
+                       progress=False)
+        return run.results.discounted_return
+
+    np.testing.assert_array_equal(returns(4), returns(1))

@@ -266,6 +266,7 @@ def test_rule_paths_resolve_alike_for_every_command(tmp_path, monkeypatch, capsy
     (["--workers", "0"], ["--workers", ">= 1"]),
     (["--episodes", "0"], ["--episodes"]),
     (["--batch", "0"], ["--batch"]),
+    (["--lanes", "0"], ["--lanes"]),
     (["--max-depth", "0"], ["--max-depth"]),
 ])
 def test_bad_numbers_are_one_line_naming_the_flag(extra, names, capsys):

@@ -150,6 +150,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--episodes", type=int, default=50, help="episodes (%(default)s)")
     g.add_argument("--seed", type=int, default=0, help="seed of instances and planner (0)")
     g.add_argument("--batch", type=int, help="episodes per jitted call (default: automatic)")
+    g.add_argument("--lanes", type=int,
+                   help="episodes vmapped together per device (default: 1 on CPU, 64 on "
+                        "accelerators); the episodes are the same for any value")
     g.add_argument("--workers", type=int,
                    help="processes (default: one per core on CPU, 1 on accelerators)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -233,7 +236,7 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 # flag -> (smallest allowed value, largest or None); checked for every command that has it
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
                "sims": (1, None), "particles": (1, None), "sim_batch": (1, None),
-               "batch": (1, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "batch": (1, None), "lanes": (1, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
                "size": (1, None), "rocks": (1, None), "policy_top": (1, None)}
 _FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency",
            "policy_threshold")

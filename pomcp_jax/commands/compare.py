@@ -70,7 +70,7 @@ def main(args: argparse.Namespace) -> int:
     for name, config in configs.items():
         print(f"{name}: {args.episodes} episodes of {domain.name} at {args.sims} simulations")
         runs[name] = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
-                              batch=args.batch, workers=workers,
+                              batch=args.batch, workers=workers, lanes=args.lanes,
                               progress=not args.no_progress)
     print(format_comparison(runs))
     if args.json:

@@ -62,6 +62,7 @@ def main(args: argparse.Namespace) -> int:
     if args.first_episode < 0:
         raise ValueError(f"--first-episode must be >= 0, got {args.first_episode}")
     run = evaluate(domain, config, seed=args.seed, episodes=args.episodes, workers=1,
+                   lanes=args.lanes,
                    first_episode=args.first_episode, progress=not args.no_progress)
     r = run.results
     names = domain.action_names

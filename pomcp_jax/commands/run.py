@@ -57,7 +57,7 @@ def main(args: argparse.Namespace) -> int:
     config = config_from_args(args, domain)
     evaluation = evaluate(domain, config, seed=args.seed, episodes=args.episodes,
                           batch=args.batch, workers=args.workers or default_workers(),
-                          progress=not args.no_progress)
+                          lanes=args.lanes, progress=not args.no_progress)
     summary = evaluation.summary()
     print(format_summary(summary))
     if args.json:

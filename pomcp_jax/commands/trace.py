@@ -38,6 +38,7 @@ def main(args: argparse.Namespace) -> int:
     config = config_from_args(args, domain, record_features=True)
     recording = record(domain, config, args.out, seed=args.seed, episodes=args.episodes,
                        batch=args.batch, workers=args.workers or default_workers(),
+                       lanes=args.lanes,
                        progress=not args.no_progress, append=args.append)
     traces, s = recording.traces, recording.evaluation.summary()
     print(f"{args.out}: {traces.num_episodes} episodes, {traces.num_steps} steps "
