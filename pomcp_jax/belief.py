@@ -26,14 +26,19 @@ def systematic_resample(key: rng.Key, weights: jax.Array) -> jax.Array:
 
 
 def update(key: rng.Key, domain: Domain, instance: Instance, particles: State,
-           action: jax.Array, obs: jax.Array, summary: Summary, real_state: State
-           ) -> tuple[State, jax.Array]:
+           action: jax.Array, obs: jax.Array, summary: Summary, real_state: State,
+           real_done: jax.Array | bool = False) -> tuple[State, jax.Array]:
     """The belief after the real `action` and `obs`.
+
+    Whether the episode ended is observed too: a particle whose transition ends the episode
+    where the real one goes on (a simulated battery running dry while the real one did not)
+    has weight 0, as has one that goes on where the real episode ended.
 
     Args:
       particles: State with leading axis P, the belief before the action.
       summary: the exact belief summary *after* the action (for reinvigoration).
       real_state: the real state after the action; only its observable part is read.
+      real_done: bool[], whether the real transition ended the episode.
 
     Returns:
       (particles with leading axis P, depleted: bool[]).
@@ -41,10 +46,11 @@ def update(key: rng.Key, domain: Domain, instance: Instance, particles: State,
     num = jax.tree_util.tree_leaves(particles)[0].shape[0]
     k_step, k_resample, k_fresh = rng.split(key, 3)
     step_keys = rng.split(k_step, num)
-    stepped, _, _, _ = jax.vmap(domain.step, in_axes=(0, 0, None, None))(
+    stepped, _, _, ended = jax.vmap(domain.step, in_axes=(0, 0, None, None))(
         step_keys, particles, action, instance)
     weights = jax.vmap(domain.obs_likelihood, in_axes=(0, None, None, None))(
         stepped, action, obs, instance)
+    weights = jnp.where(ended == jnp.asarray(real_done, bool), weights, 0.0)
     depleted = ~(weights.sum() > 0)
 
     def resample():

@@ -110,7 +110,7 @@ def run_episode(key: rng.Key, domain: Domain, config: PlannerConfig, instance: I
         next_state, obs, reward, done = once(domain.step(k_step, state, action, instance))
         next_summary = once(domain.update_summary(summary, state, action, obs, instance))
         particles, depleted = belief.update(k_update, domain, instance, c["particles"],
-                                            action, obs, next_summary, next_state)
+                                            action, obs, next_summary, next_state, done)
         recorded, states = c["features"], c["states"]
         if config.record_features:
             root = domain.features(root_summary, state, instance)

@@ -79,9 +79,9 @@ def _pin_worker(started, cores: list[int]) -> None:
     """Pins the i-th worker to core i (round robin), before it starts XLA.
 
     XLA sizes its CPU thread pool from the process's cores and runs independent kernels on
-    it; for a search loop run kernel by kernel the hand-offs cost more than they gained (one
-    search, 80k simulations/s pinned vs 61k unpinned, measured before whole loops became
-    single kernels: `pomcp_jax/xla_flags.py`). Pinned, workers never compete for a core.
+    it; where a loop runs kernel by kernel the hand-offs cost more than they gain (one
+    search run that way: 80k simulations/s pinned vs 61k unpinned; docs/performance.md).
+    Pinned, workers never compete for a core.
     """
     with started.get_lock():
         index = started.value

@@ -490,3 +490,22 @@ def test_step_and_features_trace_once():
     for t in range(5):
         s, *_ = step(rng.key(t), s, jnp.int32(t % 3), INST)
         features(summaries(random_priors(1, seed=t)[0]), s, B.sample_instance(rng.key(t)))
+
+
+def test_a_particle_whose_battery_runs_dry_leaves_the_belief_when_the_real_one_goes_on():
+    """That the episode goes on is observed: a particle at level 0 that advances ends its
+    episode (-100), so it cannot explain a real advance that did not; kept, such particles
+    sat in the belief as dead states every action of the search valued at 0."""
+    from pomcp_jax import belief
+
+    particles = BatteryState(pos=jnp.full(8, 1, jnp.int32),
+                             level=jnp.asarray([0, 0, 0, 0, 4, 4, 5, 5], jnp.int32),
+                             done=jnp.zeros(8, bool))
+    real_next, obs, _, done = B.step(rng.key(1), state(1, level=4), ADVANCE, INST)
+    assert not bool(done)
+    summary = B.update_summary(summaries([0.5, 0, 0, 0, 0.25, 0.25, 0, 0, 0, 0, 0]),
+                               state(1, level=4), ADVANCE, obs, INST)
+    after, depleted = belief.update(rng.key(2), B, INST, particles, jnp.int32(ADVANCE), obs,
+                                    summary, real_next, done)
+    assert not bool(depleted)
+    assert not np.asarray(after.done).any() and (np.asarray(after.level) >= 3).all()
