@@ -72,6 +72,14 @@ def test_a_study_runs_each_part_into_its_own_csv_and_resumes(tmp_path, capsys):
     assert capsys.readouterr().out.count("0 cells run, 1 already there") == 2
 
 
+def test_a_broken_part_is_refused_before_any_part_runs(tmp_path, capsys):
+    path = write_study(tmp_path)
+    (tmp_path / "b.toml").write_text('[domain]\nname = "tiger"\n[grid]\nsims = []\n')
+    out = tmp_path / "results"
+    assert cli.main(["sweep", path, "--out", str(out), "--no-progress"]) == 2
+    assert "b.toml" in capsys.readouterr().err and not out.exists()
+
+
 @pytest.mark.parametrize("config", sorted(glob.glob(os.path.join(REPO, "experiments",
                                                                  "*.toml"))))
 def test_every_shipped_study_names_loadable_sweep_configs(config):

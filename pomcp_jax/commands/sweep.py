@@ -48,6 +48,10 @@ def main(args: argparse.Namespace) -> int:
     if os.path.isfile(folder):
         raise ValueError(f"--out: {folder} is a file; a study writes one CSV per part into "
                          "a folder")
+    from pomcp_jax import sweep as sweeps
+
+    for config in configs:  # every part checked before any runs: an hour of the first
+        sweeps.load(config, quick=args.quick)  # must not end on the second's typo
     for config in configs:
         run_one(config, None, args, folder)
     return 0
