@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the sweep package is imported when a command runs, not at start-up
+    from pomcp_jax.sweep import Sweep
 
 HELP = ("run a sweep config or a study of several (experiments/*.toml); finished cells are "
         "kept, a rerun resumes")
@@ -37,32 +41,30 @@ def default_out(sweep_name: str, quick: bool, folder: str = "results") -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    from pomcp_jax import sweep as sweeps
     from pomcp_jax.sweep import study
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     configs = study.parts(args.config)
     if configs is None:
-        return run_one(args.config, args.out, args)
+        return run_one(sweeps.load(args.config, quick=args.quick), args.out, args)
     folder = args.out or "results"
     if os.path.isfile(folder):
         raise ValueError(f"--out: {folder} is a file; a study writes one CSV per part into "
                          "a folder")
-    from pomcp_jax import sweep as sweeps
-
-    for config in configs:  # every part checked before any runs: an hour of the first
-        sweeps.load(config, quick=args.quick)  # must not end on the second's typo
-    for config in configs:
-        run_one(config, None, args, folder)
+    # Every part is loaded before any runs: an hour of the first must not end on a typo in
+    # the second.
+    for sweep in [sweeps.load(config, quick=args.quick) for config in configs]:
+        run_one(sweep, None, args, folder)
     return 0
 
 
-def run_one(config: str, out: str | None, args: argparse.Namespace,
-            folder: str = "results") -> int:
+def run_one(sweep: Sweep, out: str | None, args: argparse.Namespace, folder: str = "results") -> int:
+    """Runs (or with --list, lists) one loaded sweep into `out` (default FOLDER/NAME.csv)."""
     from pomcp_jax import sweep as sweeps
     from pomcp_jax.commands._common import check_output
 
-    sweep = sweeps.load(config, quick=args.quick)
     out = out or default_out(sweep.name, args.quick, folder)
     check_output(out, "--out")
     only = sweeps.parse_only(args.only)
