@@ -16,7 +16,7 @@ import pkgutil
 import sys
 
 from pomcp_jax import __version__, commands
-from pomcp_jax.commands._common import check_args
+from pomcp_jax.commands._common import check_args, start_processes
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,9 +45,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     try:
         check_args(args)
+        if hasattr(args, "processes"):
+            status = start_processes(args, argv)
+            if status is not None:
+                return status
         return int(args.run(args) or 0)
     except (ValueError, OSError) as error:
         print(f"pomcp-jax {args.command}: error: {error}", file=sys.stderr)

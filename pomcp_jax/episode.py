@@ -191,7 +191,7 @@ def episode_runner(domain: Domain, config: PlannerConfig, lanes: int | None = No
     is sharded over a 1-D mesh, so E must be a multiple of the device count (`run_episodes`
     and `evaluate` pad for you).
     """
-    devices = jax.devices()
+    devices = jax.local_devices()  # a multi-process run gives each process its own episodes
     fn = functools.partial(_run_batch, domain, config, lanes or default_lanes())
     if len(devices) > 1:
         mesh = jax.sharding.Mesh(np.array(devices), ("episodes",))
@@ -223,7 +223,7 @@ def run_episodes(key: rng.Key, domain: Domain, instances: Instance, config: Plan
         indices = jnp.arange(leaves[0].shape[0], dtype=jnp.int32)
     indices = jnp.asarray(indices, jnp.int32)
     num = indices.shape[0]
-    devices = len(jax.devices())
+    devices = len(jax.local_devices())
     pad = (-num) % devices
     if pad:
         indices = jnp.concatenate([indices, jnp.full((pad,), -1, jnp.int32)])

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from pomcp_jax import rng, stats
+from pomcp_jax import distributed, rng, stats
 from pomcp_jax import workers as workers_
 from pomcp_jax.config import PlannerConfig
 from pomcp_jax.domain import Domain
@@ -71,8 +71,9 @@ class Evaluation:
             "compile_s": self.compile_s,
             "run_s": self.run_s,
             "sims_per_s": self.config.num_simulations * steps / max(self.run_s, 1e-9),
-            "devices": len(jax.devices()),
+            "devices": len(jax.local_devices()),
             "workers": self.workers,
+            "processes": jax.process_count(),
             "config": self.config.describe(),
             "versions": versions(),
         }
@@ -118,8 +119,17 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
     if lanes is not None and lanes < 1:
         raise ValueError(f"lanes must be >= 1, got {lanes}")
     config = config.validate(domain)
+    run = _evaluate_processes if jax.process_count() > 1 else _evaluate_here
+    return run(domain, config, seed=seed, episodes=episodes, batch=batch,
+               first_episode=first_episode, workers=workers, lanes=lanes, progress=progress)
+
+
+def _evaluate_here(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
+                   batch: int | None, first_episode: int, workers: int, lanes: int | None,
+                   progress: bool) -> Evaluation:
+    """`evaluate` in this process (with its worker pool)."""
     lanes = lanes or default_lanes()
-    step = lanes * len(jax.devices())  # a call's batch fills every lane of every device
+    step = lanes * len(jax.local_devices())  # a call's batch fills every lane of every device
     if batch is None:
         batch = step if lanes > 1 else max(1, min(8, math.ceil(episodes / (4 * workers))))
     batch = step * math.ceil(min(batch, episodes) / step)
@@ -150,6 +160,22 @@ def evaluate(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
     run_s = max(p[3] for p in ordered) - min(p[2] for p in ordered)
     return Evaluation(domain=domain, config=config, seed=seed, results=results,
                       compile_s=compile_s, run_s=run_s, workers=workers)
+
+
+def _evaluate_processes(domain: Domain, config: PlannerConfig, *, seed: int, episodes: int,
+                        first_episode: int, **options) -> Evaluation:
+    """`evaluate` in a multi-process run (`pomcp_jax.distributed`): this process plays its
+    slice of the episodes, then every process gathers all of them in episode order; the
+    times are the slowest process's."""
+    if episodes < jax.process_count():
+        raise ValueError(f"{episodes} episodes cannot be shared by {jax.process_count()} "
+                         f"processes: give at least one episode per process")
+    first, size = distributed.process_slice(episodes)
+    mine = _evaluate_here(domain, config, seed=seed, episodes=size,
+                          first_episode=first_episode + first, **options)
+    return dataclasses.replace(mine, results=distributed.gather(mine.results, episodes),
+                               compile_s=distributed.gather_max(mine.compile_s),
+                               run_s=distributed.gather_max(mine.run_s))
 
 
 def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:

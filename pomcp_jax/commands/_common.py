@@ -6,7 +6,10 @@ import argparse
 import json
 import math
 import os
+import socket
+import subprocess
 import sys
+import time
 
 from pomcp_jax import shipped
 from pomcp_jax.action_selection import PRIOR_FORMS
@@ -158,6 +161,90 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def add_process_arguments(parser: argparse.ArgumentParser) -> None:
+    """Multi-process runs (`pomcp_jax.distributed`): the episodes shared between processes,
+    the results the same as one process's, episode for episode."""
+    g = parser.add_argument_group("several processes or hosts (JAX's multi-process runtime)")
+    g.add_argument("--processes", type=int,
+                   help="run as N coordinated processes on this host, the cores and the "
+                        "episodes shared between them")
+    g.add_argument("--coordinator", metavar="HOST:PORT",
+                   help="join a run of several processes (one per host) coordinated by "
+                        "process 0 at HOST:PORT; with --num-processes and --process-id")
+    g.add_argument("--num-processes", type=int, help="processes in the run (--coordinator)")
+    g.add_argument("--process-id", type=int,
+                   help="this process's index, 0..N-1 (--coordinator); 0 prints and writes")
+
+
+def start_processes(args: argparse.Namespace, argv: list[str]) -> int | None:
+    """For a command with `add_process_arguments`: with --processes N > 1, runs the command
+    line `argv` as N processes and returns their exit status; with --coordinator, joins
+    this process to its run (only process 0 prints) and returns None, as without either."""
+    from pomcp_jax import distributed
+
+    if (args.processes or 1) > 1:
+        if args.coordinator:
+            raise ValueError("--processes starts its own coordinator: give --processes or "
+                             "--coordinator, not both")
+        if args.episodes < args.processes:
+            raise ValueError(f"--episodes {args.episodes} cannot be shared by "
+                             f"{args.processes} processes")
+        return _launch_local(_without_option(argv, "--processes"), args.processes)
+    if args.coordinator:
+        if args.num_processes is None or args.process_id is None:
+            raise ValueError("--coordinator needs --num-processes and --process-id")
+        distributed.initialize(args.coordinator, args.num_processes, args.process_id)
+        if not distributed.is_leader():
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 -- for the life of the process; the leader prints the same results
+    return None
+
+
+def _launch_local(argv: list[str], processes: int) -> int:
+    """Runs the command line `argv` (without --processes) as `processes` coordinated
+    processes on this host, each with its share of the cores; returns the first nonzero
+    exit status, else 0. Process 0's output is this one's; the others' stdout is dropped
+    (it is the same) and their stderr kept. When one fails the others are stopped, since
+    they would wait for it in the gather for ever."""
+    with socket.socket() as s:  # a free port for the coordinator
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    extra = ["--coordinator", f"localhost:{port}", "--num-processes", str(processes)]
+    if "--workers" not in argv:
+        extra += ["--workers", str(max(1, (cores or 1) // processes))]
+    children = []
+    for i in range(processes):
+        quiet = ["--no-progress"] if i else []
+        children.append(subprocess.Popen(
+            [sys.executable, "-m", "pomcp_jax.cli", *argv, *extra, "--process-id", str(i),
+             *quiet],
+            stdout=None if i == 0 else subprocess.DEVNULL))
+    try:
+        while any(c.poll() is None for c in children):
+            if any(c.poll() for c in children):
+                break
+            time.sleep(0.2)
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+    codes = [child.wait() for child in children]
+    return next((c for c in codes if c), 0)
+
+
+def _without_option(argv: list[str], flag: str) -> list[str]:
+    """`argv` without `flag VALUE` and `flag=VALUE`."""
+    out, skip = [], False
+    for arg in argv:
+        if skip:
+            skip = False
+        elif arg == flag:
+            skip = True
+        elif not arg.startswith(flag + "="):
+            out.append(arg)
+    return out
+
+
 def add_rules_arguments(parser, verify: bool = True) -> None:
     """`--const NAME=VALUE` (repeatable) and, for commands that plan, `--no-verify`."""
     parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
@@ -236,7 +323,8 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 # flag -> (smallest allowed value, largest or None); checked for every command that has it
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
                "sims": (1, None), "particles": (1, None), "sim_batch": (1, None),
-               "batch": (1, None), "lanes": (1, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
+               "batch": (1, None), "lanes": (1, None), "processes": (1, None),
+               "num_processes": (1, None), "process_id": (0, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
                "size": (1, None), "rocks": (1, None), "policy_top": (1, None)}
 _FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency",
            "policy_threshold")
@@ -279,6 +367,11 @@ def check_output(path: str, flag: str, directory: bool = False) -> None:
 
 
 def write_json(path: str, obj) -> None:
+    """Writes `obj` as JSON to `path`; in a multi-process run, process 0 only."""
+    import jax
+
+    if jax.process_index() != 0:
+        return
     directory = os.path.dirname(path)
     if directory:
         os.makedirs(directory, exist_ok=True)

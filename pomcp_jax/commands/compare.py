@@ -13,6 +13,7 @@ from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_policy_arguments,
     add_prior_arguments,
+    add_process_arguments,
     add_rules_arguments,
     add_run_arguments,
     add_sim_batch_argument,
@@ -32,6 +33,7 @@ HELP = ("paired comparison on the same instances: legal knowledge vs the rule pr
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_domain_arguments(parser, required=False)
     add_run_arguments(parser)
+    add_process_arguments(parser)
     parser.set_defaults(domain="rocksample", episodes=10)
     parser.add_argument("--rules", help="rule file (default: rules/<domain>_paper.lp)")
     add_rules_arguments(parser)

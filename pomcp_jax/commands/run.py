@@ -7,6 +7,7 @@ import argparse
 from pomcp_jax.commands._common import (
     add_domain_arguments,
     add_planner_arguments,
+    add_process_arguments,
     add_run_arguments,
     config_from_args,
     domain_from_args,
@@ -20,6 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_domain_arguments(parser)
     add_planner_arguments(parser)
     add_run_arguments(parser)
+    add_process_arguments(parser)
     parser.add_argument("--json", metavar="OUT", help="also write the summary as JSON")
 
 
@@ -37,8 +39,10 @@ def format_summary(s: dict) -> str:
         ("undiscounted return", _mean_std(s, "undiscounted_return")),
         ("steps per episode", f"{s['steps_mean']:.1f}"),
         ("compile / run seconds", f"{s['compile_s']:.2f} / {s['run_s']:.2f}"),
-        ("simulations per second", (f"{s['sims_per_s']:,.0f} ({s['workers']} worker(s), "
-                                    f"{s['devices']} device(s) each)")),
+        ("simulations per second", (f"{s['sims_per_s']:,.0f} ("
+                                    + (f"{s['processes']} processes x " if s.get("processes", 1) > 1
+                                       else "")
+                                    + f"{s['workers']} worker(s), {s['devices']} device(s) each)")),
         ("particle depletions", f"{s['depletions']}"),
     ]
     width = max(len(k) for k, _ in rows)
