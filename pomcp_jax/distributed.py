@@ -10,17 +10,23 @@ would have computed, episode for episode.
 On one host, `pomcp-jax run --processes N` starts the processes itself; on several, each
 host starts one with the same `--coordinator HOST:PORT --num-processes N` and
 its own `--process-id` (docs/performance.md has the commands). Only process 0 prints and
-writes files.
+writes results. A sweep's decisions (which cells to run, whether a trace or rule file is
+made already) are process 0's, and so are its files: `share` and `share_file` send them to
+every process before the collective evaluation that depends on them.
 """
 
 from __future__ import annotations
+
+import json
+import os
 
 import jax
 import numpy as np
 
 from pomcp_jax.episode import EpisodeResult
 
-__all__ = ["gather", "gather_max", "initialize", "is_leader", "process_slice"]
+__all__ = ["gather", "gather_max", "initialize", "is_leader", "process_slice", "share",
+           "share_bytes", "share_file"]
 
 
 def initialize(coordinator: str, num_processes: int, process_id: int) -> None:
@@ -78,3 +84,46 @@ def gather_max(value: float) -> float:
     from jax.experimental import multihost_utils
 
     return float(np.max(multihost_utils.process_allgather(np.float64(value))))
+
+
+def share_bytes(data: bytes | None) -> bytes | None:
+    """Process 0's `data` (bytes or None) on every process; `data` itself in a one-process
+    run. A collective: every process must call it (the others' `data` is ignored)."""
+    if jax.process_count() == 1:
+        return data
+    from jax.experimental.multihost_utils import broadcast_one_to_all
+
+    mine = data if is_leader() else None
+    size = int(broadcast_one_to_all(np.int64(-1 if mine is None else len(mine))))
+    if size < 0:
+        return None
+    buffer = np.frombuffer(mine, np.uint8) if mine is not None else np.zeros(size, np.uint8)
+    return bytes(np.asarray(broadcast_one_to_all(buffer)))
+
+
+def share(value):
+    """Process 0's `value` (anything JSON can write) on every process (a collective)."""
+    if jax.process_count() == 1:
+        return value
+    return json.loads(share_bytes(json.dumps(value).encode() if is_leader() else None))
+
+
+def share_file(path: str | None, local: str) -> str | None:
+    """Process 0's file at `path` (None: it has none) on every process: the others write its
+    bytes to `local` and get that path; None on every process if process 0 has no file. A
+    collective: every process must call it, so that all take the same branch after it."""
+    if jax.process_count() == 1:
+        return path
+    data = None
+    if is_leader() and path is not None:
+        with open(path, "rb") as f:
+            data = f.read()
+    data = share_bytes(data)
+    if data is None or is_leader():
+        return path if data is not None else None
+    os.makedirs(os.path.dirname(local) or ".", exist_ok=True)
+    temporary = f"{local}.tmp{os.getpid()}"
+    with open(temporary, "wb") as f:
+        f.write(data)
+    os.replace(temporary, local)
+    return local

@@ -54,3 +54,53 @@ def test_the_launcher_drops_only_the_processes_option():
     assert _without_option(["run", "--processes", "2", "--seed", "1"], "--processes") == [
         "run", "--seed", "1"]
     assert _without_option(["run", "--processes=2"], "--processes") == ["run"]
+
+
+SWEEP = """
+[sweep]
+name = "d"
+[domain]
+name = "rocksample"
+size = 5
+rocks = 2
+[run]
+episodes = 3
+[rules]
+learned = { traces = { sims = 32, episodes = 4, seed = 9 }, learn = { select = "above_mean" } }
+[grid]
+seed = [0]
+sims = [16]
+knowledge = ["legal", "rules:learned"]
+"""
+
+
+def _rows(path):
+    import csv
+
+    with open(path) as f:
+        return {r["cell"]: (r["discounted_returns"], r["steps"]) for r in csv.DictReader(f)}
+
+
+def _rules(folder):
+    """The rules (not the comments, which hold timings) of every learned rule file."""
+    return [[line for line in p.read_text().splitlines() if not line.startswith("%")]
+            for p in sorted((folder / "d.work" / "rules").iterdir())]
+
+
+def test_a_sweep_over_two_processes_writes_the_rows_of_one(tmp_path, capfd):
+    config = tmp_path / "d.toml"
+    config.write_text(SWEEP)
+    one, two = tmp_path / "one" / "d.csv", tmp_path / "two" / "d.csv"
+    # the learned cell makes a trace file and a rule file: process 0's, shared
+    assert cli.main(["sweep", str(config), "--out", str(one), "--workers", "1",
+                     "--no-progress"]) == 0
+    assert cli.main(["sweep", str(config), "--out", str(two), "--processes", "2",
+                     "--no-progress"]) == 0
+    assert _rows(two) == _rows(one) and len(_rows(one)) == 2
+    with open(two) as f:
+        assert len(f.readlines()) == 3  # the header and one row per cell, written once
+    assert _rules(tmp_path / "two") == _rules(tmp_path / "one") != []
+    capfd.readouterr()
+    assert cli.main(["sweep", str(config), "--out", str(two), "--processes", "2",
+                     "--no-progress"]) == 0  # resumes: process 0 says what is done
+    assert "0 cells run, 2 already there" in capfd.readouterr().out

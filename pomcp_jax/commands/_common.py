@@ -182,11 +182,13 @@ def start_processes(args: argparse.Namespace, argv: list[str]) -> int | None:
     this process to its run (only process 0 prints) and returns None, as without either."""
     from pomcp_jax import distributed
 
+    if getattr(args, "list", False):
+        return None  # listing cells plays nothing
     if (args.processes or 1) > 1:
         if args.coordinator:
             raise ValueError("--processes starts its own coordinator: give --processes or "
                              "--coordinator, not both")
-        if args.episodes < args.processes:
+        if getattr(args, "episodes", args.processes) < args.processes:
             raise ValueError(f"--episodes {args.episodes} cannot be shared by "
                              f"{args.processes} processes")
         return _launch_local(_without_option(argv, "--processes"), args.processes)

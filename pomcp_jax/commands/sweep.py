@@ -7,6 +7,8 @@ import os
 import sys
 from typing import TYPE_CHECKING
 
+from pomcp_jax.commands._common import add_process_arguments
+
 if TYPE_CHECKING:  # the sweep package is imported when a command runs, not at start-up
     from pomcp_jax.sweep import Sweep
 
@@ -34,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-verify", action="store_true",
                         help="plan without first checking each rule file against clingo")
+    add_process_arguments(parser)
 
 
 def default_out(sweep_name: str, quick: bool, folder: str = "results") -> str:
@@ -74,14 +77,18 @@ def run_one(sweep: Sweep, out: str | None, args: argparse.Namespace, folder: str
         for cell in sweeps.select(sweep, only):
             print(f"{cell.id}  {'done' if cell.id in done else 'todo'}  {cell.label()}")
         return 0
+    from pomcp_jax.distributed import is_leader
     from pomcp_jax.evaluate import default_workers
 
     workers = args.workers or default_workers()
-    print(f"sweep {sweep.name} ({sweep.kind}, {len(sweep.cells())} cells) -> {out}",
-          file=sys.stderr)
+
+    def log(text: str) -> None:  # process 0's, in a multi-process run
+        if is_leader():
+            print(text, file=sys.stderr)
+
+    log(f"sweep {sweep.name} ({sweep.kind}, {len(sweep.cells())} cells) -> {out}")
     report = sweeps.run(sweep, out, workers=workers, progress=not args.no_progress,
-                        log=lambda text: print(text, file=sys.stderr), only=only,
-                        verify=not args.no_verify)
+                        log=log, only=only, verify=not args.no_verify)
     print(f"{out}: {report.ran} cells run, {report.skipped} already there, "
           f"{report.total} in all ({report.seconds:.1f} s)")
     return 0

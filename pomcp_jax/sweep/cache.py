@@ -11,6 +11,7 @@ import glob
 import os
 
 import domains
+from pomcp_jax import distributed
 from pomcp_jax.sweep.identity import digest
 from pomcp_jax.sweep.schema import RuleSet, Sweep, find_file, learn_options, trace_recipe
 
@@ -19,8 +20,14 @@ def made(workdir: str, kind: str, name: str) -> str | None:
     """An existing `kind/name` file of this sweep's workdir or of another sweep's beside it.
 
     Files are named by the hash of their recipe, so another sweep's is the same file: the
-    RockSample study's two sweeps train on the same traces, an hour of simulation.
+    RockSample study's two sweeps train on the same traces, an hour of simulation. In a
+    multi-process run the answer, and the file, are process 0's on every process.
     """
+    found = _made_here(workdir, kind, name) if distributed.is_leader() else None
+    return distributed.share_file(found, os.path.join(workdir, kind, name))
+
+
+def _made_here(workdir: str, kind: str, name: str) -> str | None:
     own = os.path.join(workdir, kind, name)
     if os.path.exists(own):
         return own
@@ -60,7 +67,7 @@ def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False)
     record(domain, config, tmp, seed=recipe["seed"], episodes=recipe["episodes"],
            workers=workers, progress=progress)
     os.replace(tmp, path)
-    return path
+    return distributed.share_file(path, path)
 
 
 def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int,
@@ -88,7 +95,7 @@ def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, worker
         train_policy_file(traces, tmp, learn.select, learn.quantile, learn.fraction,
                           learn.seed, domain_name=domain)
     os.replace(tmp, path)
-    return path
+    return distributed.share_file(path, path)  # a clock-limited learner may differ by process
 
 
 def rules_path(ruleset: RuleSet, sweep: Sweep, workdir: str, workers: int,

@@ -9,6 +9,7 @@ returns (JSON columns) give paired differences and CIs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -17,10 +18,12 @@ from collections.abc import Callable
 from typing import Any
 
 import domains
+from pomcp_jax import distributed
 from pomcp_jax.progress import Progress
 from pomcp_jax.sweep.cache import learned_rules, rules_path, trace_file
 from pomcp_jax.sweep.schema import EVALUATE_METRICS, PRIOR_KEYS, Cell, Sweep, learn_options
 from pomcp_jax.sweep.store import (
+    Results,
     append_line,
     atomic_write,
     check_compatible,
@@ -102,16 +105,21 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
     if directory:
         os.makedirs(directory, exist_ok=True)
     t0 = time.perf_counter()
-    with locked(out):
-        results = read_results(out, repair=True)
+    # In a multi-process run (pomcp_jax.distributed) process 0 owns the results file and
+    # decides which cells run; every process plays every cell's share of the episodes.
+    leader = distributed.is_leader()
+    with locked(out) if leader else contextlib.nullcontext():
+        results = read_results(out, repair=True) if leader else Results(header=(), rows=())
         if results.repaired:
             log(f"{out}: dropped a partially written last line")
-        check_compatible(out, results, sweep)
-        if not results.header:
-            write_header(out, sweep.columns)
-        write_meta(sweep, out)
+        if leader:
+            check_compatible(out, results, sweep)
+            if not results.header:
+                write_header(out, sweep.columns)
+            write_meta(sweep, out)
         cells = select(sweep, only)
-        todo = [c for c in cells if c.id not in results.cells]
+        todo_ids = set(distributed.share([c.id for c in cells if c.id not in results.cells]))
+        todo = [c for c in cells if c.id in todo_ids]
         if len(todo) < len(cells):
             log(f"{len(cells) - len(todo)} of {len(cells)} cells already in {out}; "
                 f"running {len(todo)}")
@@ -123,7 +131,8 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
                 row = {"cell": cell.id, "sweep": sweep.name, **cell.settings, **metrics,
                        "fingerprint": sweep.fingerprint, "fixed": sweep.fixed_json,
                        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S")}
-                append_line(out, format_line(sweep.columns, row))
+                if leader:
+                    append_line(out, format_line(sweep.columns, row))
                 bar.update(1)
     return Report(total=len(cells), skipped=len(cells) - len(todo), ran=len(todo), out=out,
                   repaired=results.repaired, seconds=time.perf_counter() - t0)
