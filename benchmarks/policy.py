@@ -3,7 +3,8 @@
 Times one root search of RockSample paper-12x4 (legal rollouts) side by side in one
 process, alternating the variants: "plain" (legal knowledge), "rules" (the paper's rules,
 PUCT), "policy" (the network's softmax, PUCT), "policy:visits" (its top action as
-pseudo-visits) and "policy:off", which evaluates the network at every new node and stores
+pseudo-visits), "policy@2" and "policy@0" (the network's softmax at nodes up to depth 2
+or at the root only; it is evaluated nowhere else) and "policy:off", which evaluates the network at every new node and stores
 its distribution exactly as "policy" does but suggests nothing (a probability above 1):
 the same tree as plain POMCP, so its ratio is the cost of the network alone. An applied
 prior also changes the tree (the descent column), which changes the cost of the search.
@@ -47,7 +48,12 @@ def variants(domain, sims: int, policy: PolicyPrior) -> dict[str, PlannerConfig]
             "policy": PlannerConfig(num_simulations=sims, tree_knowledge="policy",
                                     policy=policy),
             "policy:visits": PlannerConfig(num_simulations=sims, tree_knowledge="policy",
-                                           policy=policy, prior_form="visits")}
+                                           policy=policy, prior_form="visits"),
+            # the network evaluated only where it acts (`prior.node_prior`)
+            "policy@2": PlannerConfig(num_simulations=sims, tree_knowledge="policy",
+                                      policy=policy, prior_depth=2),
+            "policy@0": PlannerConfig(num_simulations=sims, tree_knowledge="policy",
+                                      policy=policy, prior_depth=0)}
 
 
 def main() -> None:

@@ -53,17 +53,28 @@ def prior_probabilities(domain: Domain, config: PlannerConfig, state: State,
     return config.policy.probabilities(domain.features(summary, state, instance), legal)
 
 
-def node_suggested_actions(domain: Domain, config: PlannerConfig, state: State,
-                           summary: Summary | None, instance: Instance, depth: jax.Array
-                           ) -> jax.Array:
-    """bool[A]: the suggested actions of a new node `depth` (int32[]) edges below the root;
-    all False outside the prior's scope."""
+def node_prior(domain: Domain, config: PlannerConfig, state: State, summary: Summary | None,
+               instance: Instance, depth: jax.Array) -> tuple[jax.Array, jax.Array | None]:
+    """(bool[A] suggested actions, float32[A] pi or None) of a new node `depth` (int32[])
+    edges below the root: `suggested_actions` and `prior_probabilities` inside the prior's
+    scope, no suggestion outside it.
+
+    Outside the scope a node's pi is never read (a node that suggests nothing is searched
+    by UCB1), so there neither the rules nor the network are evaluated: with `prior_depth`
+    d, the prior costs only at the nodes up to depth d (a conditional, which XLA runs as a
+    branch on CPU).
+    """
+    def inside(_):
+        return (suggested_actions(domain, config, state, summary, instance),
+                prior_probabilities(domain, config, state, summary, instance))
+
     if not config.prior_below_root:
-        return jnp.zeros((domain.num_actions,), bool)
-    suggested = suggested_actions(domain, config, state, summary, instance)
+        return jnp.zeros((domain.num_actions,), bool), None
     if config.prior_depth is None:
-        return suggested
-    return suggested & (depth <= config.prior_depth)
+        return inside(None)
+    outside = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype),
+                                     jax.eval_shape(inside, None))
+    return jax.lax.cond(depth <= config.prior_depth, inside, lambda _: outside, None)
 
 
 def rollout_actions(domain: Domain, knowledge: str, state: State, summary: Summary,

@@ -209,9 +209,8 @@ def _descend_and_expand(k_pick: rng.Key, k_tree: rng.Key, tree: Tree,
     is_new = leaf.child == UNVISITED
     if summaries is not None:
         summaries, summary = _add_summary(domain, instance, leaf)
-    leaf_prior = prior.node_suggested_actions(domain, config, leaf.state, summary, instance,
+    leaf_prior, leaf_probs = prior.node_prior(domain, config, leaf.state, summary, instance,
                                               leaf.depth)
-    leaf_probs = prior.prior_probabilities(domain, config, leaf.state, summary, instance)
     tree = expand(tree, leaf.node, leaf.action, leaf.obs, leaf_prior, *config.pseudo_visits,
                   is_new, leaf_probs)
     return tree, summaries, leaf, summary, leaf.done | ~is_new

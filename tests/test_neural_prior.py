@@ -151,13 +151,17 @@ def test_puct_form_keeps_the_softmax_on_every_node_in_scope(tmp_path):
         tree.prior_probs[0],
         policy.probabilities(PAPER.features(summary, state, instance), legal), rtol=1e-6)
     used = int(tree.num_nodes)
-    np.testing.assert_allclose(np.asarray(tree.prior_probs[:used]).sum(1), 1.0, rtol=1e-5)
-    # top 1 marks the scope: one suggested action at depths 0 and 1, none deeper
     children = np.asarray(tree.children)
     depth = np.zeros(used, int)
     for node in range(used):
         kids = children[node][children[node] >= 0]
         depth[kids] = depth[node] + 1
+    assert (depth > 1).any()
+    # the network is evaluated in scope only: a softmax at depths 0 and 1, nothing deeper
+    sums = np.asarray(tree.prior_probs[:used]).sum(1)
+    np.testing.assert_allclose(sums[depth <= 1], 1.0, rtol=1e-5)
+    assert (sums[depth > 1] == 0).all()
+    # top 1 marks the scope: one suggested action at depths 0 and 1, none deeper
     marked = np.asarray(tree.prior_mask[:used]).sum(1)
     assert set(marked[depth <= 1]) == {1} and set(marked[depth > 1]) <= {0}
 
