@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import json
 import os
+from typing import TYPE_CHECKING
 
 import jax
 import numpy as np
 
-from pomcp_jax.episode import EpisodeResult
+if TYPE_CHECKING:
+    from pomcp_jax.episode import EpisodeResult
 
 __all__ = ["gather", "gather_max", "initialize", "is_leader", "process_slice", "share",
            "share_bytes", "share_file"]

@@ -197,7 +197,8 @@ def start_processes(args: argparse.Namespace, argv: list[str]) -> int | None:
             raise ValueError("--coordinator needs --num-processes and --process-id")
         distributed.initialize(args.coordinator, args.num_processes, args.process_id)
         if not distributed.is_leader():
-            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 -- for the life of the process; the leader prints the same results
+            # for the life of the process: the leader prints the same results
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115
     return None
 
 
@@ -326,8 +327,9 @@ def checked(config: PlannerConfig, domain, batch: int | None = None) -> PlannerC
 _INT_RANGES = {"seed": (0, 2**32 - 1), "workers": (1, None), "episodes": (1, None),
                "sims": (1, None), "particles": (1, None), "sim_batch": (1, None),
                "batch": (1, None), "lanes": (1, None), "processes": (1, None),
-               "num_processes": (1, None), "process_id": (0, None), "max_depth": (1, None), "random": (0, None), "length": (1, None),
-               "size": (1, None), "rocks": (1, None), "policy_top": (1, None)}
+               "num_processes": (1, None), "process_id": (0, None), "max_depth": (1, None),
+               "random": (0, None), "length": (1, None), "size": (1, None),
+               "rocks": (1, None), "policy_top": (1, None)}
 _FINITE = ("exploration", "prior_count", "prior_value", "half_efficiency",
            "policy_threshold")
 _OUTPUT_FILES = ("json",)
