@@ -81,11 +81,12 @@ def gather(results: EpisodeResult, episodes: int) -> EpisodeResult:
     return jax.tree_util.tree_map(one, results)
 
 
-def gather_max(value: float) -> float:
-    """The largest of every process's `value` (a collective)."""
+def gather_max(*values: float) -> tuple[float, ...]:
+    """For each of `values`, the largest over every process (one collective)."""
     from jax.experimental import multihost_utils
 
-    return float(np.max(multihost_utils.process_allgather(np.float64(value))))
+    stacked = np.asarray(multihost_utils.process_allgather(np.asarray(values, np.float64)))
+    return tuple(float(x) for x in stacked.max(axis=0))
 
 
 def share_bytes(data: bytes | None) -> bytes | None:

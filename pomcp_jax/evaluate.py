@@ -173,9 +173,9 @@ def _evaluate_processes(domain: Domain, config: PlannerConfig, *, seed: int, epi
     first, size = distributed.process_slice(episodes)
     mine = _evaluate_here(domain, config, seed=seed, episodes=size,
                           first_episode=first_episode + first, **options)
+    compile_s, run_s = distributed.gather_max(mine.compile_s, mine.run_s)
     return dataclasses.replace(mine, results=distributed.gather(mine.results, episodes),
-                               compile_s=distributed.gather_max(mine.compile_s),
-                               run_s=distributed.gather_max(mine.run_s))
+                               compile_s=compile_s, run_s=run_s)
 
 
 def chunk_sizes(episodes: int, batch: int, workers: int) -> list[int]:

@@ -106,8 +106,9 @@ def update_belief(key: rng.Key, domain: Domain, instance: Instance, belief: Beli
 
     `state` is the state before the action and `next_state` the state after it; only their
     observable parts are read. Call it while the episode goes on (the step did not end it):
-    particles whose step would have ended it are dropped. Returns (the new belief, depleted: bool[], True when no
-    particle explained `obs` and the particles were redrawn from the exact summary).
+    particles whose step would have ended it are dropped. Returns (the new belief,
+    depleted: bool[], True when no particle explained `obs` and the particles were redrawn
+    from the exact summary).
     """
     summary = domain.update_summary(belief.summary, state, action, obs, instance)
     particles, depleted = particle_filter.update(key, domain, instance, belief.particles,

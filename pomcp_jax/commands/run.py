@@ -27,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def format_summary(s: dict) -> str:
     """The summary table printed by `run` (and reused by other commands)."""
+    processes = f"{s['processes']} processes x " if s.get("processes", 1) > 1 else ""
     rows = [
         ("domain", f"{s['domain']} {s['domain_params']}"),
         ("knowledge", (f"tree {s['config']['tree_knowledge']}, rollout "
@@ -39,10 +40,8 @@ def format_summary(s: dict) -> str:
         ("undiscounted return", _mean_std(s, "undiscounted_return")),
         ("steps per episode", f"{s['steps_mean']:.1f}"),
         ("compile / run seconds", f"{s['compile_s']:.2f} / {s['run_s']:.2f}"),
-        ("simulations per second", (f"{s['sims_per_s']:,.0f} ("
-                                    + (f"{s['processes']} processes x " if s.get("processes", 1) > 1
-                                       else "")
-                                    + f"{s['workers']} worker(s), {s['devices']} device(s) each)")),
+        ("simulations per second", (f"{s['sims_per_s']:,.0f} ({processes}{s['workers']} "
+                                    f"worker(s), {s['devices']} device(s) each)")),
         ("particle depletions", f"{s['depletions']}"),
     ]
     width = max(len(k) for k, _ in rows)

@@ -85,17 +85,18 @@ def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, worker
         return found
     path = os.path.join(workdir, folder, name)
     traces = trace_file(traces_recipe, workdir, workers)
-    tmp = _temporary(path)
-    if what == "rules":
-        learn_rule_file(traces, tmp, learn_options(recipe["learn"]), domain_name=domain)
-    else:
-        from pomcp_jax.neural import train_policy_file
+    if distributed.is_leader():  # the others get its file: a clock-limited learner may differ
+        tmp = _temporary(path)
+        if what == "rules":
+            learn_rule_file(traces, tmp, learn_options(recipe["learn"]), domain_name=domain)
+        else:
+            from pomcp_jax.neural import train_policy_file
 
-        learn = learn_options(recipe["learn"])
-        train_policy_file(traces, tmp, learn.select, learn.quantile, learn.fraction,
-                          learn.seed, domain_name=domain)
-    os.replace(tmp, path)
-    return distributed.share_file(path, path)  # a clock-limited learner may differ by process
+            learn = learn_options(recipe["learn"])
+            train_policy_file(traces, tmp, learn.select, learn.quantile, learn.fraction,
+                              learn.seed, domain_name=domain)
+        os.replace(tmp, path)
+    return distributed.share_file(path, path)
 
 
 def rules_path(ruleset: RuleSet, sweep: Sweep, workdir: str, workers: int,
