@@ -81,6 +81,19 @@ class Traces:
                       {k: v[step_keep] for k, v in self.features.items()},
                       {k: v[step_keep] for k, v in self.states.items()})
 
+    def first_episodes(self, n: int) -> Traces:
+        """Episodes 0 .. n-1 of a single recording (one run from episode 0), as a recording
+        of n episodes would hold them: episode i of a seed plays the same whatever the
+        number played (`episode.episode_key`), so they need not be played again."""
+        runs = self.meta["runs"]
+        if len(runs) != 1 or runs[0]["first_episode"] != 0 or not 0 < n <= self.num_episodes:
+            raise ValueError(f"the first {n} episodes of a file of {len(runs)} runs and "
+                             f"{self.num_episodes} episodes")
+        run = {**runs[0], "episodes": n, "wall_s": None,
+               "taken_from": f"the first {n} of {self.num_episodes} episodes"}
+        kept = self.select_episodes(self.episodes["index"] < n)
+        return dataclasses.replace(kept, meta={**self.meta, "runs": [run]})
+
 
 def signature_json(signature) -> dict | None:
     """A JSON view of a `Signature` (compared on append; enough to rebuild it)."""
@@ -243,6 +256,19 @@ def save_npz_atomically(path: str, arrays: dict[str, np.ndarray], prefix: str) -
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def recorded_episodes(path: str | os.PathLike) -> int | None:
+    """The number of episodes of a trace file that holds one recording from episode 0
+    (what `Traces.first_episodes` can cut), read from its metadata alone; None for any
+    other file, readable or not."""
+    try:
+        with zipfile.ZipFile(path) as archive, archive.open("meta.json.npy") as entry:
+            meta = json.loads(np.lib.format.read_array(entry).tobytes().decode())
+        (run,) = meta["runs"]
+        return int(run["episodes"]) if run["first_episode"] == 0 else None
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        return None
 
 
 def load_traces(path: str | os.PathLike) -> Traces:

@@ -8,6 +8,7 @@ import os
 import random
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pomcp_jax import cli, traces
@@ -286,6 +287,33 @@ def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkey
     again = sweeps.trace_file(recipe, str(tmp_path / "b.work"), 1)
     other = sweeps.trace_file({**recipe, "seed": 1}, str(tmp_path / "b.work"), 1)
     assert again == first and other != first and made == ["trace", "trace"]
+
+
+def test_fewer_episodes_of_a_recorded_recipe_are_cut_from_its_file_as_played(
+        tmp_path, monkeypatch):
+    """A recipe recorded for 3 episodes serves the same recipe for 2 without playing: the
+    cut equals a recording of 2 episodes array for array (episode i's keys do not depend
+    on how many are played), and says where it came from."""
+    recipe = {"domain": "rocksample", "options": {"size": 5, "rocks": 2}, "sims": 8,
+              "episodes": 3, "seed": 4, "knowledge": "legal"}
+    sweeps.trace_file(recipe, str(tmp_path / "a.work"), 1)
+    played, record = [], traces.record
+    monkeypatch.setattr(traces, "record",
+                        lambda *args, **options: played.append(1) or record(*args, **options))
+    two = {**recipe, "episodes": 2}
+    cut = traces.load_traces(sweeps.trace_file(two, str(tmp_path / "b.work"), 1))
+    assert played == []
+    alone = traces.load_traces(sweeps.trace_file(two, str(tmp_path / "c" / "d.work"), 1))
+    assert played == [1] and cut.num_episodes == 2 and cut.num_steps == alone.num_steps
+    for group in ("episodes", "steps", "features", "states"):
+        ours, theirs = getattr(cut, group), getattr(alone, group)
+        assert ours.keys() == theirs.keys()
+        for k in ours:
+            np.testing.assert_array_equal(ours[k], theirs[k], err_msg=f"{group}/{k}")
+    assert cut.meta["runs"][0]["taken_from"] == "the first 2 of 3 episodes"
+    # more episodes than any file holds are played
+    sweeps.trace_file({**recipe, "episodes": 4}, str(tmp_path / "b.work"), 1)
+    assert played == [1, 1]
 
 
 def test_one_real_cell_end_to_end(tmp_path):

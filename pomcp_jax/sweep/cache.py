@@ -54,12 +54,15 @@ def _domain(name: str, options: dict):
 def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False) -> str:
     """The trace file of `recipe` (`trace_recipe`), recorded once and reused."""
     from pomcp_jax.config import PlannerConfig
-    from pomcp_jax.traces import record
+    from pomcp_jax.traces import load_traces, record, save_traces
 
     name = digest(recipe)[:16] + ".npz"
+    path = os.path.join(workdir, "traces", name)
+    if distributed.is_leader() and not _made_here(workdir, "traces", name):
+        if longer := _longer_recording(recipe, workdir):
+            save_traces(load_traces(longer).first_episodes(recipe["episodes"]), path)
     if found := made(workdir, "traces", name):
         return found
-    path = os.path.join(workdir, "traces", name)
     tmp = _temporary(path)
     domain = _domain(recipe["domain"], recipe["options"])
     config = PlannerConfig(num_simulations=recipe["sims"], tree_knowledge=recipe["knowledge"],
@@ -68,6 +71,22 @@ def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False)
            workers=workers, progress=progress)
     os.replace(tmp, path)
     return distributed.share_file(path, path)
+
+
+def _longer_recording(recipe: dict, workdir: str) -> str | None:
+    """A trace file of this sweep's or another's beside it that recorded `recipe` for more
+    episodes: its first episodes are this recipe's (`Traces.first_episodes`), so the
+    10..300-episode training sets of a data-efficiency study come out of the 1000-episode
+    one instead of being played again."""
+    from pomcp_jax.traces import recorded_episodes
+
+    for path in sorted(glob.glob(os.path.join(glob.escape(os.path.dirname(workdir) or "."),
+                                              "*.work", "traces", "*.npz"))):
+        n = recorded_episodes(path)
+        if (n is not None and n > recipe["episodes"]
+                and os.path.basename(path) == digest({**recipe, "episodes": n})[:16] + ".npz"):
+            return path
+    return None
 
 
 def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int,
