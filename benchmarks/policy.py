@@ -61,7 +61,7 @@ def main() -> None:
     parser.add_argument("--sims", type=int, nargs="+", default=[12, 15])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--policy", help="policy file (default: a random network)")
-    parser.add_argument("--hidden", type=int, default=64, help="random network's width (64)")
+    parser.add_argument("--hidden", type=int, default=24, help="random network's width (24)")
     parser.add_argument("--unpinned", action="store_true",
                         help="use every core (default: pinned to one, as the workers are)")
     args = parser.parse_args()

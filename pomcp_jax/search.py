@@ -242,7 +242,12 @@ def _add_summary(domain: Domain, instance: Instance, leaf: _Descent
     # Written even when no node is added: the row is then free, and nothing reads a free
     # row before the expansion that takes it writes it again.
     summaries = jax.tree_util.tree_map(lambda t, x: t.at[row].set(x), leaf.summaries, new)
-    return summaries, jax.tree_util.tree_map(lambda t: t[row], summaries)
+    # Read at the index a read clamps `row` to, which XLA cannot prove equal to `row`: a
+    # read at `row` itself it folds into (the old table, `new`), and where a consumer of the
+    # leaf's summary compares rocks (`best_guess` for a policy network) it then copies the
+    # table every simulation after all (a network prior 2.0x plain POMCP instead of 1.2x).
+    back = jnp.minimum(row, jax.tree_util.tree_leaves(summaries)[0].shape[0] - 1)
+    return summaries, jax.tree_util.tree_map(lambda t: t[back], summaries)
 
 
 def rollout(key: rng.Key, domain: Domain, config: PlannerConfig, instance: Instance,

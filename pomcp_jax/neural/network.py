@@ -20,7 +20,7 @@ from pomcp_jax.neural.layout import FeatureLayout
 Params = dict
 
 
-def init_params(key: jax.Array, layout: FeatureLayout, hidden: int = 64) -> Params:
+def init_params(key: jax.Array, layout: FeatureLayout, hidden: int = 24) -> Params:
     """Glorot-uniform weights and zero biases for `layout`; key: a jax.random key."""
     keys = iter(jax.random.split(key, 64))
     width = {d: len(cols) for d, cols in layout.entity_inputs}
@@ -57,7 +57,12 @@ def logits(params: Params, layout: FeatureLayout, glob: jax.Array,
 
 
 def _dense(layer: dict, x: jax.Array) -> jax.Array:
-    return x @ layer["w"] + layer["b"]
+    """x [..., in] -> [..., out] as a broadcast product and a sum, not a dot: inside the
+    search XLA:CPU fuses these into the simulation loop, while a dot is a library call that
+    keeps the loop from compiling into one function (`xla_flags`): measured at 2^12 on
+    RockSample, the network prior costs 2.6x plain POMCP with dots and 1.2x like this, up to
+    width 24 (`benchmarks/policy.py`; at 28 1.4x, at 32 3.3x, where XLA stops fusing)."""
+    return (x[..., :, None] * layer["w"]).sum(axis=-2) + layer["b"]
 
 
 def _mlp(layers: list[dict], x: jax.Array) -> jax.Array:

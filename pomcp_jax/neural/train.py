@@ -27,9 +27,12 @@ from pomcp_jax.neural.network import Params, init_params, logits
 class TrainOptions:
     """hidden: layer width; learning_rate, weight_decay: AdamW's; batch_size: steps per
     update; max_epochs, patience: early stopping on the held-out loss; held_out: the share
-    of episodes held out; seed: initialisation, split and minibatch order."""
+    of episodes held out; seed: initialisation, split and minibatch order. The width is
+    24: at most that, the network costs the search little (`network._dense`), and on the
+    paper's 1000 RockSample training episodes it is as accurate as 64 (77.3 % of held-out
+    actions against 75.3 %)."""
 
-    hidden: int = 64
+    hidden: int = 24
     learning_rate: float = 3e-3
     weight_decay: float = 1e-4
     batch_size: int = 256

@@ -7,6 +7,7 @@ file made by one sweep serves every other sweep beside it with the same recipe.
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import os
 
@@ -99,6 +100,10 @@ def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, worker
     options = traces_recipe["options"]  # the training domain
     key = {"domain": domain, "options": options, **recipe}
     folder, suffix = ("rules", ".lp") if what == "rules" else ("policies", ".npz")
+    if what == "policy":  # a network also depends on how it is trained
+        from pomcp_jax.neural.train import TrainOptions
+
+        key["train"] = dataclasses.asdict(TrainOptions())
     name = digest(key)[:16] + suffix
     if found := made(workdir, folder, name):
         return found

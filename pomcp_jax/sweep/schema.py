@@ -178,6 +178,10 @@ class Sweep:
             s["knowledge"] = f"{base}:{rules}"
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
+        if knowledge.startswith("policy"):  # the network's training options too
+            from pomcp_jax.neural.train import TrainOptions
+
+            s["rules_id"] += f"+policy:{digest(dataclasses.asdict(TrainOptions()))[:16]}"
         s.update(dict.fromkeys(ignored_prior_settings(knowledge, s["prior_form"])))
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})
