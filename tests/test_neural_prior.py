@@ -3,6 +3,7 @@ steers the tree as each prior form says, and bad policy files are refused in one
 
 from __future__ import annotations
 
+import functools
 import json
 import pickle
 
@@ -298,3 +299,32 @@ def test_sweep_policy_knowledge_trains_on_a_learned_rule_sets_recipe(tmp_path):
     path.write_text(SWEEP.format(knowledge='"policy:paper"'))
     with pytest.raises(ValueError, match="needs a learned rule set"):
         sweeps.load(str(path))
+
+
+def test_a_policy_cell_and_its_network_file_depend_on_the_training_options(tmp_path,
+                                                                           monkeypatch):
+    """A network trained another way is another cell and another cached file (a changed
+    default width must not resume a results file measured with the old one); rule cells
+    are untouched."""
+    import dataclasses
+
+    from pomcp_jax import sweep as sweeps
+    from pomcp_jax.neural import train
+    from pomcp_jax.sweep import cache
+
+    path = tmp_path / "p.toml"
+    path.write_text(SWEEP.format(knowledge='"rules:learned", "policy:learned"'))
+    made = []
+    monkeypatch.setattr(cache, "made", lambda workdir, folder, name: made.append(name) or name)
+    recipe = sweeps.load(str(path)).rules["learned"].recipe
+
+    def ids_and_file():
+        cells = sweeps.load(str(path)).cells()
+        cache.learned_rules(recipe, "rocksample", {}, str(tmp_path / "w"), 1, "policy")
+        return [c.id for c in cells], made[-1]
+
+    (rules, policy), file = ids_and_file()
+    monkeypatch.setattr(train, "TrainOptions", functools.partial(train.TrainOptions, hidden=7))
+    assert dataclasses.asdict(train.TrainOptions())["hidden"] == 7
+    (rules2, policy2), file2 = ids_and_file()
+    assert rules2 == rules and policy2 != policy and file2 != file
