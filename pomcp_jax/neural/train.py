@@ -28,9 +28,9 @@ class TrainOptions:
     """hidden: layer width; learning_rate, weight_decay: AdamW's; batch_size: steps per
     update; max_epochs, patience: early stopping on the held-out loss; held_out: the share
     of episodes held out; seed: initialisation, split and minibatch order. The width is
-    24: at most that, the network costs the search little (`network._dense`), and on the
+    24: at most that, the network costs the search little (`network._dense`); on the
     paper's 1000 RockSample training episodes it is as accurate as 64 (77.3 % of held-out
-    actions against 75.3 %)."""
+    actions against 75.3 %), on 30..300 of them less (docs/results.md, section 5d)."""
 
     hidden: int = 24
     learning_rate: float = 3e-3
