@@ -87,8 +87,9 @@ class Traces:
         number played (`episode.episode_key`), so they need not be played again."""
         runs = self.meta["runs"]
         if len(runs) != 1 or runs[0]["first_episode"] != 0 or not 0 < n <= self.num_episodes:
-            raise ValueError(f"the first {n} episodes of a file of {len(runs)} runs and "
-                             f"{self.num_episodes} episodes")
+            raise ValueError(f"cannot take the first {n} episodes of {len(runs)} run(s) and "
+                             f"{self.num_episodes} episodes: one recording from episode 0, "
+                             f"of at least {n} episodes, is needed")
         run = {**runs[0], "episodes": n, "wall_s": None,
                "taken_from": f"the first {n} of {self.num_episodes} episodes"}
         kept = self.select_episodes(self.episodes["index"] < n)

@@ -311,6 +311,8 @@ def test_fewer_episodes_of_a_recorded_recipe_are_cut_from_its_file_as_played(
         for k in ours:
             np.testing.assert_array_equal(ours[k], theirs[k], err_msg=f"{group}/{k}")
     assert cut.meta["runs"][0]["taken_from"] == "the first 2 of 3 episodes"
+    with pytest.raises(ValueError, match="cannot take the first 3 episodes"):
+        cut.first_episodes(3)
     # more episodes than any file holds are played
     sweeps.trace_file({**recipe, "episodes": 4}, str(tmp_path / "b.work"), 1)
     assert played == [1, 1]
