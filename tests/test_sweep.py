@@ -336,7 +336,7 @@ def test_one_real_cell_end_to_end(tmp_path):
                                   "prior_confirm_rocksample", "prior_forms_rocksample",
                                   "prior_confirm_battery_depth2",
                                   "prior_confirm_rocksample_depth2",
-                                  "battery_particles_depth2", "battery_particles",
+                                  "battery_particles_depth2", "battery_particles", "battery_length",
                                   "policy_data", "policy_transfer_rocksample"])
 def test_the_shipped_results_files_resume_under_their_configs(name):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
