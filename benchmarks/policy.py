@@ -25,6 +25,7 @@ from _timing import paper_12x4, pin_to_one_core, side_by_side, side_by_side_head
 from pomcp_jax.config import PlannerConfig, RulePrior
 from pomcp_jax.neural import PolicyPrior, feature_layout
 from pomcp_jax.neural.network import init_params
+from pomcp_jax.neural.train import TrainOptions
 
 RULES = str(Path(__file__).resolve().parent.parent / "rules" / "rocksample_paper.lp")
 
@@ -61,7 +62,8 @@ def main() -> None:
     parser.add_argument("--sims", type=int, nargs="+", default=[12, 15])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--policy", help="policy file (default: a random network)")
-    parser.add_argument("--hidden", type=int, default=24, help="random network's width (24)")
+    parser.add_argument("--hidden", type=int, default=TrainOptions.hidden,
+                        help=f"random network's width ({TrainOptions.hidden})")
     parser.add_argument("--unpinned", action="store_true",
                         help="use every core (default: pinned to one, as the workers are)")
     args = parser.parse_args()

@@ -20,8 +20,9 @@ from pomcp_jax.neural.layout import FeatureLayout
 Params = dict
 
 
-def init_params(key: jax.Array, layout: FeatureLayout, hidden: int = 24) -> Params:
-    """Glorot-uniform weights and zero biases for `layout`; key: a jax.random key."""
+def init_params(key: jax.Array, layout: FeatureLayout, hidden: int) -> Params:
+    """Glorot-uniform weights and zero biases for `layout`, layers `hidden` wide (the
+    default width is `train.TrainOptions.hidden`); key: a jax.random key."""
     keys = iter(jax.random.split(key, 64))
     width = {d: len(cols) for d, cols in layout.entity_inputs}
 

@@ -50,6 +50,12 @@ class TrainOptions:
             raise ValueError("learning rate must be > 0 and weight decay >= 0")
 
 
+def default_options() -> dict:
+    """The default training options as JSON: what a sweep's network depends on besides its
+    recipe (its cell id and its cached file include them)."""
+    return dataclasses.asdict(TrainOptions())
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainedPolicy:
     """params: the best epoch's; layout: the training signature's; info: sizes,

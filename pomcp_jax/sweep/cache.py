@@ -7,7 +7,6 @@ file made by one sweep serves every other sweep beside it with the same recipe.
 
 from __future__ import annotations
 
-import dataclasses
 import glob
 import os
 
@@ -59,9 +58,9 @@ def trace_file(recipe: dict, workdir: str, workers: int, progress: bool = False)
 
     name = digest(recipe)[:16] + ".npz"
     path = os.path.join(workdir, "traces", name)
-    if distributed.is_leader() and not _made_here(workdir, "traces", name):
-        if longer := _longer_recording(recipe, workdir):
-            save_traces(load_traces(longer).first_episodes(recipe["episodes"]), path)
+    if (distributed.is_leader() and not _made_here(workdir, "traces", name)
+            and (longer := _longer_recording(recipe, workdir))):
+        save_traces(load_traces(longer).first_episodes(recipe["episodes"]), path)
     if found := made(workdir, "traces", name):
         return found
     tmp = _temporary(path)
@@ -101,9 +100,9 @@ def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, worker
     key = {"domain": domain, "options": options, **recipe}
     folder, suffix = ("rules", ".lp") if what == "rules" else ("policies", ".npz")
     if what == "policy":  # a network also depends on how it is trained
-        from pomcp_jax.neural.train import TrainOptions
+        from pomcp_jax.neural.train import default_options
 
-        key["train"] = dataclasses.asdict(TrainOptions())
+        key["train"] = default_options()
     name = digest(key)[:16] + suffix
     if found := made(workdir, folder, name):
         return found

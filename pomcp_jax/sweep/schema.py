@@ -179,9 +179,9 @@ class Sweep:
         s["rules"] = rules
         s["rules_id"] = self.rules[rules].identity if rules else None
         if knowledge.startswith("policy"):  # the network's training options too
-            from pomcp_jax.neural.train import TrainOptions
+            from pomcp_jax.neural.train import default_options
 
-            s["rules_id"] += f"+policy:{digest(dataclasses.asdict(TrainOptions()))[:16]}"
+            s["rules_id"] += f"+policy:{digest(default_options())[:16]}"
         s.update(dict.fromkeys(ignored_prior_settings(knowledge, s["prior_form"])))
         settings = {k: s.get(k) for k in self.setting_keys}
         return Cell(settings=settings, sweep=self.name, extra={"batch": s.get("batch")})
