@@ -339,7 +339,7 @@ def test_one_real_cell_end_to_end(tmp_path):
                                   "battery_particles_depth2", "battery_particles", "battery_length",
                                   "policy_data", "policy_transfer_rocksample",
                                   "prior_weight_battery", "prior_weight_rocksample",
-                                  "policy_quality"])
+                                  "policy_quality", "policy_transfer_battery"])
 def test_the_shipped_results_files_resume_under_their_configs(name):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
     cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
