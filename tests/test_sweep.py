@@ -332,14 +332,15 @@ def test_one_real_cell_end_to_end(tmp_path):
     assert json.loads(row["versions"])["jax"]
 
 
-@pytest.mark.parametrize("name", ["prior_confirm_battery", "prior_forms_battery",
-                                  "prior_confirm_rocksample", "prior_forms_rocksample",
-                                  "prior_confirm_battery_depth2",
-                                  "prior_confirm_rocksample_depth2",
-                                  "battery_particles_depth2", "battery_particles", "battery_length",
-                                  "policy_data", "policy_transfer_rocksample",
-                                  "prior_weight_battery", "prior_weight_rocksample",
-                                  "policy_quality", "policy_transfer_battery"])
+# every results file in docs/data made by a sweep config of experiments/ (the others, e.g.
+# rocksample_size_visits.csv, were made under configs that no longer exist)
+SHIPPED_RESULTS = sorted(
+    name for name in (os.path.splitext(os.path.basename(p))[0]
+                      for p in glob.glob(os.path.join(REPO, "docs", "data", "*.csv")))
+    if os.path.exists(os.path.join(REPO, "experiments", f"{name}.toml")))
+
+
+@pytest.mark.parametrize("name", SHIPPED_RESULTS)
 def test_the_shipped_results_files_resume_under_their_configs(name):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
     cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
