@@ -3,11 +3,12 @@
 Times one root search of RockSample paper-12x4 or Battery L = 35 (`--domain`; legal
 rollouts) side by side in one process, alternating the variants: "plain" (legal knowledge),
 "rules" (the paper's rules, PUCT), "policy" (the network's softmax, PUCT), "policy:visits"
-(its top action as pseudo-visits), "policy@2" and "policy@0" (the network's softmax at nodes up to depth 2
-or at the root only; it is evaluated nowhere else) and "policy:off", which evaluates the network at every new node and stores
-its distribution exactly as "policy" does but suggests nothing (a probability above 1):
-the same tree as plain POMCP, so its ratio is the cost of the network alone. An applied
-prior also changes the tree (the descent column), which changes the cost of the search.
+(its top action as pseudo-visits), "policy@2" and "policy@0" (the network's softmax at
+nodes up to depth 2 or at the root only; it is evaluated nowhere else) and "policy:off",
+which evaluates the network at every new node and stores its distribution exactly as
+"policy" does but suggests nothing (a probability above 1): the same tree as plain POMCP,
+so its ratio is the cost of the network alone. An applied prior also changes the tree (the
+descent column), which changes the cost of the search.
 The network is `--policy FILE` (from `pomcp-jax train-policy`), else a randomly
 initialised one of `--hidden` width (its cost is the same; its tree is not).
 Run: `python benchmarks/policy.py [--domain battery] [--sims 12 15] [--repeats 7]
