@@ -18,9 +18,9 @@ A loop of the user's own plans one step at a time (`pomcp_jax.planner`):
 
 __version__ = "0.1.0"
 
-from pomcp_jax.xla_flags import compile_whole_loops
+from pomcp_jax.xla_flags import set_options
 
-compile_whole_loops()  # before anything starts JAX's backend (see pomcp_jax/xla_flags.py)
+set_options()  # before anything starts JAX's backend (see pomcp_jax/xla_flags.py)
 
 from pomcp_jax.asp import compile_rules, verify_rules
 from pomcp_jax.config import PlannerConfig, RulePrior

@@ -35,7 +35,7 @@ def _episodes(lanes: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_two_host_devices_play_the_episodes_of_one():
     # A fresh process, since the device count is read when JAX starts its backend; importing
-    # pomcp_jax appends its own option to these flags (pomcp_jax/xla_flags.py).
+    # pomcp_jax appends its own options to these flags (pomcp_jax/xla_flags.py).
     script = textwrap.dedent("""
         import json, os, sys
         sys.path.insert(0, "tests")
@@ -50,7 +50,7 @@ def test_two_host_devices_play_the_episodes_of_one():
                           text=True, timeout=300, check=True)
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert out["devices"] == 2
-    assert f"--{xla_flags.OPTION}" in out["flags"].split()
+    assert {f"--{o}" for o in xla_flags.options()} <= set(out["flags"].split())
     returns, actions = _episodes(1)
     np.testing.assert_array_equal(np.asarray(out["returns"], np.float32), returns)
     np.testing.assert_array_equal(np.asarray(out["actions"]), actions)

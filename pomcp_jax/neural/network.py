@@ -60,9 +60,10 @@ def logits(params: Params, layout: FeatureLayout, glob: jax.Array,
 def _dense(layer: dict, x: jax.Array) -> jax.Array:
     """x [..., in] -> [..., out] as a broadcast product and a sum, not a dot: inside the
     search XLA:CPU fuses these into the simulation loop, while a dot is a library call that
-    keeps the loop from compiling into one function (`xla_flags`): measured at 2^12 on
-    RockSample, the network prior costs 2.6x plain POMCP with dots and 1.2x like this, up to
-    width 24 (`benchmarks/policy.py`; at 28 1.4x, at 32 3.3x, where XLA stops fusing)."""
+    keeps the loop from compiling into one function (`xla_flags`, which also keeps large
+    sums out of a library): at 2^12 on RockSample the network prior costs 2.6x plain POMCP
+    with dots and 1.3x like this at width 24, growing smoothly with the width (1.8x at 64;
+    `benchmarks/policy.py`, docs/results.md 5d)."""
     return (x[..., :, None] * layer["w"]).sum(axis=-2) + layer["b"]
 
 
