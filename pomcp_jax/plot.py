@@ -26,6 +26,10 @@ from pomcp_jax.sweep import PRIOR_KEYS, ignored_prior_settings, parse_number, re
 X_CANDIDATES = ("sims", "particles", "size", "length", "rocks", "fraction", "prior_value",
                 "prior_count", "exploration", "half_efficiency")
 LOG2_AXES = ("sims", "particles")
+# x axes read from the recipe of each row's learned rule set (the sweep's meta "rules"): a
+# data-efficiency study varies its training episodes through its rule sets, not a setting.
+RECIPE_AXES = {"training_episodes": ("traces", "episodes")}
+LOG10_AXES = ("training_episodes",)
 # Settings that never split a series: they are the sample (seed) or follow from others.
 NOT_SERIES = ("cell", "sweep", "seed", "rules", "rules_id", "fingerprint", "fixed", "traces",
               "first_episode")
@@ -35,6 +39,7 @@ PAIR_IGNORED = ("knowledge", "rules", "rules_id", *PRIOR_KEYS)
 LABELS = {"sims": "simulations per step (= particles)", "particles": "particles",
           "size": "grid size N", "length": "path length L",
           "fraction": "fraction of the training examples used",
+          "training_episodes": "training episodes (of the rules and of the network)",
           "discounted_return": "discounted return", "growth": "growth of discounted return (%)",
           "uncovered_pct": "non-covered examples (%)",
           "distance": "rule distance to full-data rules"}
@@ -148,6 +153,32 @@ def choose_x(rows: list[dict], meta: dict) -> str:
         if candidate in moving:
             return candidate
     raise ValueError("no setting varies across the rows: nothing to put on the x axis")
+
+
+def on_axis(rows: list[dict], meta: dict, x: str) -> list[dict]:
+    """`rows` as plotted against `x`: unchanged, unless x is one of RECIPE_AXES. Then each
+    row of a learned rule set gets column x from that set's recipe in `meta`, and its
+    knowledge becomes its kind ("rules:e10" -> "rules", as x now tells the sets apart); a
+    row without one (legal knowledge) is repeated at every x, the flat line it is, so that
+    it pairs with the rows at each."""
+    if x not in RECIPE_AXES:
+        return rows
+    recipes = meta.get("rules") or {}
+
+    def value(row: dict):
+        item = recipes.get(row.get("rules") or "")
+        for key in RECIPE_AXES[x]:
+            item = item.get(key) if isinstance(item, dict) else None
+        return item
+
+    placed = [dict(r, **{x: str(v), "knowledge": r["knowledge"].split(":")[0]})
+              for r in rows if (v := value(r)) is not None]
+    if not placed:
+        raise ValueError(f"no row's rule set has a learning recipe with "
+                         f"{'.'.join(RECIPE_AXES[x])} for the x axis {x!r} (the recipes are "
+                         "in NAME.meta.json beside the CSV, written by `pomcp-jax sweep`)")
+    xs = sorted({r[x] for r in placed}, key=float)
+    return placed + [dict(r, **{x: v}) for r in rows if value(r) is None for v in xs]
 
 
 def _series_key(row: dict, x: str, splits: list[str]) -> str:
@@ -302,6 +333,7 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
     rows, meta = load(path)
     spec = meta.get("plot") or {}
     x = x or choose_x(rows, meta)
+    rows = on_axis(rows, meta, x)
     if x not in rows[0]:
         raise ValueError(f"{path} has no column {x!r} for the x axis")
     x_values(path, rows, x, x in LOG2_AXES or bool(spec.get("log2")))
@@ -336,6 +368,9 @@ def draw(path: str, out: str, *, ci: bool = False, x: str | None = None,
         if x in LOG2_AXES or spec.get("log2"):
             ax.set_xscale("log", base=2)
             ax.set_xticks(ticks, [f"$2^{{{round(math.log2(t))}}}$" for t in ticks])
+        elif x in LOG10_AXES:
+            ax.set_xscale("log")
+            ax.set_xticks(ticks, [_fmt_x(t) for t in ticks])
         elif all(float(t).is_integer() for t in ticks):
             ax.set_xticks(ticks)  # grid sizes, path lengths
         ax.set_xlabel(spec.get("xlabel") or LABELS.get(x, x))

@@ -115,3 +115,31 @@ def test_the_plot_command_writes_the_figure_and_errors_are_one_line(tmp_path, ca
     assert cli.main(["plot", out, "--out", png, "--y", "growth", "--baseline", "pure"]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 2 and "not found" in err[0] and "baseline knowledge 'pure'" in err[1]
+
+
+def test_training_episodes_are_read_from_the_rule_sets_recipes(tmp_path):
+    # The data-efficiency study: rule sets that differ only in their traces' episodes, and
+    # legal knowledge, which the figure shows as a flat line paired at every x.
+    config = tmp_path / "d.toml"
+    config.write_text(
+        '[sweep]\nname = "data"\nfigure = "data"\n[domain]\nname = "rocksample"\nrocks = 2\n'
+        'size = 5\n[planner]\nsims = 64\n[run]\nepisodes = 5\n[rules]\n'
+        'e10 = { traces = { sims = 64, episodes = 10, seed = 1 } }\n'
+        'e30 = { traces = { sims = 64, episodes = 30, seed = 1 } }\n'
+        '[grid]\nseed = [0]\nknowledge = ["legal", "rules:e10", "rules:e30"]\n'
+        '[plot]\nx = "training_episodes"\n')
+    out = str(tmp_path / "d.csv")
+    sweeps.run(sweeps.load(str(config)), out, runner=lambda c, ctx: fake_returns(c),
+               progress=False)
+    rows, meta = plot.load(out)
+    x = plot.choose_x(rows, meta)
+    placed = plot.on_axis(rows, meta, x)
+    legal, rules = plot.return_series(placed, x)
+    assert (legal.label, rules.label) == ("legal", "rules")
+    assert [p.x for p in rules.points] == [p.x for p in legal.points] == [10.0, 30.0]
+    assert "| 30 | rules | 5 |" in plot.table(placed, x) and "+2.00 (+2.00, +2.00)" in plot.table(
+        placed, x)
+    png = str(tmp_path / "d.png")
+    assert plot.draw(out, png) == png
+    with pytest.raises(ValueError, match="learning recipe with traces.episodes"):
+        plot.on_axis(rows, {}, x)

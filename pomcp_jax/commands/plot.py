@@ -39,6 +39,6 @@ def main(args: argparse.Namespace) -> int:
     if args.table:
         rows, meta = plot.load(args.results)
         if "knowledge" in rows[0]:
-            print(plot.table(rows, args.x or plot.choose_x(rows, meta),
-                             args.baseline or "legal"))
+            x = args.x or plot.choose_x(rows, meta)
+            print(plot.table(plot.on_axis(rows, meta, x), x, args.baseline or "legal"))
     return 0

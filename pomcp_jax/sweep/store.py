@@ -151,7 +151,9 @@ def write_meta(sweep: Sweep, out: str) -> None:
     """`NAME.meta.json` beside the CSV: what `plot` needs to draw the paper's figure."""
     meta = {"name": sweep.name, "kind": sweep.kind, "domain": sweep.domain,
             "figure": sweep.figure, "description": sweep.description, "plot": sweep.plot,
-            "axes": list(sweep.axes), "source": sweep.source}
+            "axes": list(sweep.axes), "source": sweep.source,
+            # the learning recipes, for x axes read from them (plot.RECIPE_AXES)
+            "rules": {name: r.recipe for name, r in sweep.rules.items() if r.recipe}}
     path = os.path.splitext(out)[0] + ".meta.json"
     atomic_write(path, json.dumps(meta, indent=2) + "\n")
 
