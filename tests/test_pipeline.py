@@ -74,7 +74,7 @@ def test_stages_run_in_order_and_leave_their_artefacts(tmp_path, monkeypatch):
     monkeypatch.setattr(pipeline, "VERIFY_CONTEXTS", 50)
     out = tmp_path / "p"
     assert cli.main(["pipeline", "--domain", "rocksample", "--quick", "--out", str(out),
-                     "--workers", "1"]) == 0
+                     "--workers", "1", "--no-progress"]) == 0
     assert calls[:3] == ["traces", "learn", "verify"] and calls[3:] == ["evaluate"] * 3
     for name in ("learned.lp", "verify.txt", "results.csv", "plot.png", "report.md"):
         assert (out / name).stat().st_size > 0, name

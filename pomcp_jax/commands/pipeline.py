@@ -54,6 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--const", action="append", default=[], metavar="NAME=VALUE",
                         help="a constant of the paper's rule file, as clingo's -c "
                              "(repeatable)")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bar over the evaluated cells")
     parser.add_argument("--no-verify", action="store_true",
                         help="evaluate without first checking each rule file against clingo "
                              "(the verify stage still runs)")
@@ -161,7 +163,7 @@ def main(args: argparse.Namespace) -> int:
 
     report = stages.run("verify", verify)
     stages.run("evaluate", lambda: _evaluate(sweeps, sweep, results, workers,
-                                             not args.no_verify))
+                                             not args.no_verify, not args.no_progress))
     rows, _ = plot.load(results)
     table = plot.table(rows, "sims", "legal")
     figure = stages.run("plot", plot.draw, results, os.path.join(out, "plot.png"))
@@ -174,8 +176,9 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(sweeps, sweep, results: str, workers: int, verify: bool = True) -> str:
-    report = sweeps.run(sweep, results, workers=workers,
+def _evaluate(sweeps, sweep, results: str, workers: int, verify: bool = True,
+              progress: bool = True) -> str:
+    report = sweeps.run(sweep, results, workers=workers, progress=progress,
                         log=lambda text: print(text, file=sys.stderr), verify=verify)
     return f"({report.ran} cells run, {report.skipped} reused)"
 
