@@ -9,8 +9,9 @@
 - **No library reductions.** From jaxlib 0.8.1 XLA:CPU hands a multiply-and-sum above a few
   thousand elements to a library (a YNNPACK "reduce" fusion). That is a call out of the
   compiled loop, which then runs kernel by kernel again: a policy network's layer over
-  Battery's 11 levels at width 24 (`neural.network._dense`) made a search 2.2-3.5x the cost
-  of plain POMCP, and 1.1x with the library reduction off (docs/results.md, 5d).
+  Battery's 11 levels at width 24 (`neural.network._dense`) made a search 1.5x the cost of
+  plain POMCP (more beside another job), and 1.1x with the library reduction off
+  (docs/results.md, 5d).
 
 The options are read when JAX starts its CPU backend, so `import pomcp_jax` adds them to
 `XLA_FLAGS` (which worker processes inherit). An option whose flag the user's `XLA_FLAGS`

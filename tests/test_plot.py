@@ -137,8 +137,8 @@ def test_training_episodes_are_read_from_the_rule_sets_recipes(tmp_path):
     legal, rules = plot.return_series(placed, x)
     assert (legal.label, rules.label) == ("legal", "rules")
     assert [p.x for p in rules.points] == [p.x for p in legal.points] == [10.0, 30.0]
-    assert "| 30 | rules | 5 |" in plot.table(placed, x) and "+2.00 (+2.00, +2.00)" in plot.table(
-        placed, x)
+    table = plot.table(placed, x)
+    assert "| 30 | rules | 5 |" in table and "+2.00 (+2.00, +2.00)" in table
     png = str(tmp_path / "d.png")
     assert plot.draw(out, png) == png
     with pytest.raises(ValueError, match="learning recipe with traces.episodes"):
