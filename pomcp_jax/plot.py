@@ -171,14 +171,16 @@ def on_axis(rows: list[dict], meta: dict, x: str) -> list[dict]:
             item = item.get(key) if isinstance(item, dict) else None
         return item
 
+    values = [value(r) for r in rows]
     placed = [dict(r, **{x: str(v), "knowledge": r["knowledge"].split(":")[0]})
-              for r in rows if (v := value(r)) is not None]
+              for r, v in zip(rows, values) if v is not None]
     if not placed:
         raise ValueError(f"no row's rule set has a learning recipe with "
                          f"{'.'.join(RECIPE_AXES[x])} for the x axis {x!r} (the recipes are "
                          "in NAME.meta.json beside the CSV, written by `pomcp-jax sweep`)")
     xs = sorted({r[x] for r in placed}, key=float)
-    return placed + [dict(r, **{x: v}) for r in rows if value(r) is None for v in xs]
+    return placed + [dict(r, **{x: v}) for r, own in zip(rows, values) if own is None
+                     for v in xs]
 
 
 def _series_key(row: dict, x: str, splits: list[str]) -> str:
