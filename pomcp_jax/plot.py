@@ -301,6 +301,21 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
     return "\n".join(lines)
 
 
+def learn_table(rows: list[dict], x: str, metrics: tuple[str, ...] = ("uncovered_pct",
+                                                                      "distance")) -> str:
+    """A learn sweep's Markdown table: per x, the seeds and each metric's mean ± std."""
+    columns = [learn_series(rows, x, m) for m in metrics]
+    lines = [f"| {x} | series | n | " + " | ".join(f"{LABELS.get(m, m)} (mean ± std)"
+                                                    for m in metrics) + " |",
+             "|---|---|---|" + "---|" * len(metrics)]
+    for parts in zip(*columns):
+        for points in zip(*(s.points for s in parts)):
+            cells = " | ".join(f"{p.center:.2f} ± {p.std:.2f}" for p in points)
+            lines.append(f"| {_fmt_x(points[0].x)} | {parts[0].label} | {points[0].n} | "
+                         f"{cells} |")
+    return "\n".join(lines)
+
+
 def _at_step_limit(rows: list[dict], x: str) -> dict[tuple[str, float], int]:
     """{(series, x): episodes that ran to the simulation horizon, the real step limit}."""
     splits = [k for k in varying(rows) if k != x]

@@ -104,6 +104,10 @@ def test_learn_sweeps_plot_both_panels(tmp_path):
     plot.draw(out, png)
     with open(png, "rb") as f:
         assert f.read(4) == PNG
+    # --table: per fraction the two seeds, each metric's mean ± sample std
+    lines = plot.learn_table(rows, "fraction").splitlines()
+    assert lines[2] == "| 0.25 | all | 2 | 27.50 ± 0.00 | 0.75 ± 0.00 |"
+    assert lines[-1] == "| 1 | all | 2 | 20.00 ± 0.00 | 0.00 ± 0.00 |"
 
 
 def test_the_plot_command_writes_the_figure_and_errors_are_one_line(tmp_path, capsys):

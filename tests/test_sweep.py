@@ -260,7 +260,8 @@ def test_incompatible_existing_file_is_one_line_from_the_cli(tmp_path, capsys):
     assert len(errors) == 1 and "another configuration (episodes: 3 -> 5)" in errors[0]
 
 
-SWEEP_CONFIGS = sorted(c for c in glob.glob(os.path.join(REPO, "experiments", "*.toml"))
+SWEEP_CONFIGS = sorted(c for pattern in ("*.toml", "medium/*.toml")
+                       for c in glob.glob(os.path.join(REPO, "experiments", pattern))
                        if study.parts(c) is None)
 
 
@@ -269,7 +270,7 @@ def test_every_experiment_config_and_its_quick_preset_load(config):
     full, quick = sweeps.load(config), sweeps.load(config, quick=True)
     assert full.name == os.path.splitext(os.path.basename(config))[0]
     assert 0 < len(quick.cells()) <= 8 < len(full.cells())
-    if full.kind == "evaluate":
+    if full.kind == "evaluate" and "medium" not in config:  # medium presets: fewer
         assert {c.settings["episodes"] for c in full.cells()} == {50}  # as in the paper
 
 
@@ -335,16 +336,17 @@ def test_one_real_cell_end_to_end(tmp_path):
 # every results file in docs/data made by a sweep config of experiments/ (the others, e.g.
 # rocksample_size_visits.csv, were made under configs that no longer exist)
 SHIPPED_RESULTS = sorted(
-    name for name in (os.path.splitext(os.path.basename(p))[0]
-                      for p in glob.glob(os.path.join(REPO, "docs", "data", "*.csv")))
-    if os.path.exists(os.path.join(REPO, "experiments", f"{name}.toml")))
+    (name, config) for name in (os.path.splitext(os.path.basename(p))[0]
+                                for p in glob.glob(os.path.join(REPO, "docs", "data", "*.csv")))
+    for config in (f"experiments/{name}.toml", f"experiments/medium/{name}.toml")
+    if os.path.exists(os.path.join(REPO, config)))
 
 
-@pytest.mark.parametrize("name", SHIPPED_RESULTS)
-def test_the_shipped_results_files_resume_under_their_configs(name):
+@pytest.mark.parametrize(("name", "config"), SHIPPED_RESULTS)
+def test_the_shipped_results_files_resume_under_their_configs(name, config):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
     cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
-    sweep = sweeps.load(f"experiments/{name}.toml")
+    sweep = sweeps.load(config)
     path = f"docs/data/{name}.csv"
     results = sweeps.read_results(path)
     sweeps.check_compatible(path, results, sweep)

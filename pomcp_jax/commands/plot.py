@@ -21,7 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: the sweep's [plot] baseline, else legal)")
     parser.add_argument("--title", help="figure title (default: the sweep's figure)")
     parser.add_argument("--table", action="store_true",
-                        help="also print the Markdown table (n, mean ± std, CI, paired diff)")
+                        help="also print the Markdown table (n, mean ± std, CI, paired diff; for "
+                        "learn sweeps the metrics' mean ± std over seeds)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -38,7 +39,9 @@ def main(args: argparse.Namespace) -> int:
     print(out)
     if args.table:
         rows, meta = plot.load(args.results)
+        x = args.x or plot.choose_x(rows, meta)
         if "knowledge" in rows[0]:
-            x = args.x or plot.choose_x(rows, meta)
             print(plot.table(plot.on_axis(rows, meta, x), x, args.baseline or "legal"))
+        else:  # a learn sweep
+            print(plot.learn_table(rows, x))
     return 0
