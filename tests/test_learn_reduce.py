@@ -55,7 +55,7 @@ def test_every_reduction_keeps_the_brute_force_optimum(seed, penalty):
     costs = all_costs(p)
     assert (all_costs(R.merge_examples(p)) == costs).all()  # every H, not just the best
     for incumbent in sorted(set(costs.tolist()))[:3]:  # the optimum and worse incumbents
-        for bounds in (B.member_bounds, B.relative_bounds):
+        for bounds in (B.member_bounds, B.cover_bounds, B.relative_bounds):
             kept = p.take(B.eliminate(p, incumbent, bounds=bounds)[0])
             assert min(optimum(kept), incumbent) == best
     undominated = p.take(~R.dominated(p, np.arange(p.size)))
@@ -75,7 +75,8 @@ def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
     p = random_problem(seed, 1 + seed % 3)
     costs = all_costs(p)
     members = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
-    for lb in (B.simple_bounds(p), B.member_bounds(p), B.relative_bounds(p),
+    for lb in (B.simple_bounds(p), B.member_bounds(p), B.cover_bounds(p),
+               B.cover_bounds(p, levels=2), B.relative_bounds(p),
                B.relative_bounds(p, int(costs.min()) + 3, block=2)):
         for r in range(p.size):
             assert lb[r] <= costs[members[:, r] == 1].min()
@@ -83,6 +84,29 @@ def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
     # a stopped search (one conflict per pool) still reports a bound <= the optimum
     proof = X.solve(p, time_limit=20, conflicts=1, first_pool=2, anchors=0)
     assert proof.bound <= optimum(p) <= proof.cost
+
+
+def test_the_covering_bound_counts_the_rules_a_hypothesis_needs():
+    # three clean rules of length 1, each deriving two positives of weight 1: the optimum
+    # takes all three (cost 3). The other bounds allow one rule's length (1); the covering
+    # bound prices each positive at 1/2 of a rule and is exact.
+    pos = np.kron(np.eye(3, dtype=bool), np.ones((1, 2), bool))  # r_i derives e_2i, e_2i+1
+    p = R.from_bool(pos, np.zeros_like(pos), np.ones(6, bool), np.ones(6, np.int64),
+                    np.ones(3, np.int64), 1)
+    assert optimum(p) == 3
+    assert B.member_bounds(p).max() == 1 and B.threshold_bound(p) == 1
+    assert (B.cover_bounds(p) == 3).all()
+
+
+def test_the_covering_bound_is_often_the_stronger_one():
+    stronger = equal = 0
+    for seed in range(150):
+        p = random_problem(seed, 1 + seed % 3)
+        cover, member = B.cover_bounds(p), B.member_bounds(p)
+        assert (cover >= member).all()
+        stronger += int((cover > member).sum())
+        equal += int((cover == member).sum())
+    assert stronger > 0.2 * (stronger + equal)
 
 
 def test_nothing_to_choose_gives_the_empty_hypothesis_proven():

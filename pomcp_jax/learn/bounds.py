@@ -21,7 +21,18 @@ r violates and U(γ) = the union of good[t] over the candidates with g(t) <= γ:
   P * (w(bad[r]) + γ + w(the positives r neither derives nor violates, outside U_r(γ))).
   Rules that specialise r add no counterexample to it (g_r = 0) and few fresh positives,
   so U_r(γ) is far smaller than U(γ) and the bound far larger; it costs R^2 E (matrix
-  products) where the others cost R E.
+  products) where the others cost R E;
+* covering (`cover_bounds`): an H whose largest g lies in (γ', γ] holds only rules with
+  g <= γ and pays P * (γ' + 1) for counterexamples; what it pays besides, len(H) + P * w(the
+  positives it does not derive), is at least sum y for any prices y on the positives with
+  0 <= y(e) <= P * w(e) that charge no rule t with g(t) <= γ more than its length
+  (sum of y over good[t] <= len(t): LP duality for covering the positives with rules that
+  cost their length, each positive left out at P * w(e)). For an H that holds r, the
+  positives r derives are paid for by r: sum y over the others. This is the bound that
+  counts the rules an H needs: the others allow one rule's length however many it takes to
+  cover the positives they count as covered. The prices come from dual ascent (each
+  positive in turn at the smallest slack of the rules that derive it), in integers; γ runs
+  over quantiles of g. It costs R Q per level (Q positives).
 
 `tests/test_learn_reduce.py` checks each against brute force.
 """
@@ -31,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from pomcp_jax.learn.coverage import pack
-from pomcp_jax.learn.reduce import Problem
+from pomcp_jax.learn.reduce import Problem, unpack
 
 INF = np.iinfo(np.int64).max // 4
 
@@ -89,10 +100,76 @@ def single_costs(p: Problem) -> np.ndarray:
             + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
 
 
+def _prices(rule_of: np.ndarray, starts: np.ndarray, stops: np.ndarray, order: np.ndarray,
+            length: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """int64[Q]: prices y on the positives, 0 <= y <= cap, that charge no rule more than its
+    `length` int64[R], by dual ascent: each positive in `order` priced at the smallest slack
+    left of the rules deriving it, rule_of[starts[e]:stops[e]]."""
+    y = cap.astype(np.int64).copy()  # a positive no rule derives costs its cap
+    slack = length.astype(np.int64).copy()
+    for e in order:
+        if stops[e] > starts[e]:
+            rules = rule_of[starts[e]:stops[e]]
+            price = min(int(y[e]), int(slack[rules].min()))
+            y[e] = price
+            slack[rules] -= price
+    return y
+
+
+def cover_bounds(p: Problem, incumbent: int | None = None, levels: int = 24
+                 ) -> np.ndarray:
+    """int64[R]: for each candidate r, a lower bound on f(H) over every H of p's candidates
+    that contains r: the larger of `member_bounds` and the covering bound (module
+    docstring) over `levels` intervals of the largest counterexample weight g
+    (`incumbent` is not needed: it is there for `eliminate`)."""
+    if not p.size:
+        return np.zeros(0, np.int64)
+    positive = p.positive
+    g = p.weighted(p.bad & pack(~positive)[None, :])
+    derives = unpack(p.good, len(p.weight))[:, positive]  # [R, Q]
+    q = derives.shape[1]
+    cap = p.penalty * p.weight[positive]
+    values = np.unique(g)
+    ends = values[np.unique(np.linspace(0, len(values) - 1, min(levels, len(values)))
+                            .round().astype(np.int64))]
+    # (positive, rule) pairs grouped by positive, each group's rules by g: the rules an H
+    # of level j can hold are a prefix of every group
+    by_g = np.argsort(g, kind="stable")
+    positive_of, rank = np.nonzero(np.ascontiguousarray(derives[by_g].T))
+    rule_of = by_g[rank]
+    level_of = np.searchsorted(ends, g)[rule_of]
+    starts = np.searchsorted(positive_of, np.arange(q))
+    usable = np.bincount(positive_of * len(ends) + level_of, minlength=q * len(ends))
+    stops = starts[:, None] + usable.reshape(q, len(ends)).cumsum(1)  # [Q, levels]
+    # the positives whose cheapest rule (the fewest length units per positive it derives)
+    # is dearest go first: rules that cover much for their length would otherwise be
+    # charged to the limit by the first positives
+    per_positive = p.length / np.maximum(derives.sum(1), 1)
+    # each group's running minimum: an offset that falls from group to group makes one
+    # accumulate over all pairs restart at every group
+    offset = (float(per_positive.max(initial=0.0)) + 1.0) * positive_of
+    running = np.minimum.accumulate(per_positive[rule_of] - offset) + offset
+    prices = np.zeros((q, len(ends)))  # float64: exact for these integers
+    for j in range(len(ends)):
+        cheapest = np.full(q, np.inf)
+        some = stops[:, j] > starts
+        cheapest[some] = running[stops[some, j] - 1]
+        order = np.argsort(-cheapest, kind="stable")
+        prices[:, j] = _prices(rule_of, starts, stops[:, j], order, p.length, cap)
+    paid = np.concatenate([  # [R, levels], in row blocks of bounded memory
+        np.rint(derives[i:i + 4096].astype(np.float64) @ prices).astype(np.int64)
+        for i in range(0, p.size, 4096)])
+    lows = np.concatenate([values[:1], ends[:-1] + 1])
+    at = (p.constant + p.length[:, None] + p.penalty * np.maximum(lows[None, :], g[:, None])
+          + prices.sum(0).astype(np.int64)[None, :] - paid)
+    at[g[:, None] > ends[None, :]] = INF  # r cannot be in an H whose largest g is below g(r)
+    return np.maximum(member_bounds(p), at.min(1))
+
+
 def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
                     ) -> np.ndarray:
     """int64[R]: for each candidate r, a lower bound on f(H) over every H of p's candidates
-    that contains r: the larger of `member_bounds` and the bound relative to r (module
+    that contains r: the larger of `cover_bounds` and the bound relative to r (module
     docstring), the latter the smaller of f({r}) and the bound with other rules.
 
     γ is taken in levels 0, 1, 2, 4, ...: for γ in (l', l] the bound uses γ >= l' + 1 and
@@ -144,14 +221,14 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
                 open_ &= base[start:stop] + p.penalty * ceiling < incumbent
         relative[start:stop] = np.minimum(floor, ceiling).astype(np.int64)
     with_others = base + p.penalty * relative
-    return np.maximum(member_bounds(p), np.minimum(single_costs(p), with_others))
+    return np.maximum(cover_bounds(p), np.minimum(single_costs(p), with_others))
 
 
 def eliminate(p: Problem, incumbent: int, keep=(), bounds=member_bounds
               ) -> tuple[np.ndarray, np.ndarray]:
     """(rows, lower): indices of the candidates that may be in a hypothesis cheaper than
-    `incumbent` (and `keep`), the bound rule (`bounds(problem, incumbent)`: `member_bounds`
-    or `relative_bounds`) applied until nothing changes (with fewer candidates the unions
+    `incumbent` (and `keep`), the bound rule (`bounds(problem, incumbent)`: `member_bounds`,
+    `cover_bounds` or `relative_bounds`) applied until nothing changes (with fewer candidates the unions
     shrink and the bounds of the others rise), and their bounds int64[len(rows)]."""
     rows = np.arange(p.size)
     lb = np.zeros(0, np.int64)

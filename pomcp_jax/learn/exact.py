@@ -118,6 +118,11 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     # strongest candidates (the known rules stay)
     rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
+    if len(rows):  # one pass of the covering bounds (R Q per level: a fixpoint costs more)
+        lower = B.cover_bounds(p.take(rows))
+        kept = (lower < cost) | np.isin(rows, best)
+        rows, lower = rows[kept], lower[kept]
+        sizes["covered"] = len(rows)
     if 0 < len(rows) <= max_relative:
         left = R.merge_examples(p.take(rows))  # fewer examples over fewer candidates
         if len(rows) ** 2 * len(left.weight) <= relative_cells:
