@@ -3,9 +3,10 @@
 No candidate is left out because of its rank. The exact reductions of `reduce` run first;
 then a known hypothesis (greedy + local search over the best single rules) gives a cost F,
 and every candidate whose lower bound over all hypotheses containing it reaches F is out
-(`bounds.eliminate`, to a fixpoint: first the bounds that cost R E, then, where the
-problem is small enough, the ones relative to each candidate, R^2 E), and so is every
-candidate that a stronger one dominates (where few are left). clingo then solves a *pool*
+(`bounds.eliminate`: the bounds that cost R E to a fixpoint, then one pass of the covering
+bounds, R Q per level, then, where the problem is small enough, the ones relative to each
+candidate, R^2 E, to a fixpoint), and so is every candidate that a stronger one dominates
+(where few are left). clingo then solves a *pool*
 of the best single rules (quick: a better known hypothesis, and the proof where little is
 left), then one of everything left, each warm-started from the best hypothesis so far. The
 optimum is proven when no candidate is left or clingo exhausts a pool that holds every
@@ -19,7 +20,7 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
 optimum when it finished), the rest are the candidates left outside the pool, the
 threshold bound is `bounds.threshold_bound` and a candidate's bound is the one that kept it
-(`bounds.member_bounds`, or `bounds.relative_bounds` where they ran). gap = F - bound.
+(`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran). gap = F - bound.
 """
 
 from __future__ import annotations
@@ -114,8 +115,8 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
     best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
-    # the bound rule (cheap bounds, then relative ones), then dominance by the
-    # strongest candidates (the known rules stay)
+    # the bound rule (cheap bounds, covering bounds, then relative ones), then dominance
+    # by the strongest candidates (the known rules stay)
     rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
     if len(rows):  # one pass of the covering bounds (R Q per level: a fixpoint costs more)
