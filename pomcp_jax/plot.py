@@ -303,16 +303,19 @@ def table(rows: list[dict], x: str, baseline: str | None = "legal") -> str:
 
 def learn_table(rows: list[dict], x: str, metrics: tuple[str, ...] = ("uncovered_pct",
                                                                       "distance")) -> str:
-    """A learn sweep's Markdown table: per x, the seeds and each metric's mean ± std."""
-    columns = [learn_series(rows, x, m) for m in metrics]
+    """A learn sweep's Markdown table: per series and x, the seeds and each metric's
+    mean ± std (blank where a metric has no value)."""
+    points = {m: {(s.label, p.x): p for s in learn_series(rows, x, m) for p in s.points}
+              for m in metrics}
+    keys = sorted({k for by_key in points.values() for k in by_key})
     lines = [f"| {x} | series | n | " + " | ".join(f"{LABELS.get(m, m)} (mean ± std)"
                                                     for m in metrics) + " |",
              "|---|---|---|" + "---|" * len(metrics)]
-    for parts in zip(*columns):
-        for points in zip(*(s.points for s in parts)):
-            cells = " | ".join(f"{p.center:.2f} ± {p.std:.2f}" for p in points)
-            lines.append(f"| {_fmt_x(points[0].x)} | {parts[0].label} | {points[0].n} | "
-                         f"{cells} |")
+    for label, xv in keys:
+        found = [points[m].get((label, xv)) for m in metrics]
+        n = max(p.n for p in found if p is not None)
+        cells = " | ".join("" if p is None else f"{p.center:.2f} ± {p.std:.2f}" for p in found)
+        lines.append(f"| {_fmt_x(xv)} | {label} | {n} | {cells} |")
     return "\n".join(lines)
 
 

@@ -228,8 +228,9 @@ def eliminate(p: Problem, incumbent: int, keep=(), bounds=member_bounds
               ) -> tuple[np.ndarray, np.ndarray]:
     """(rows, lower): indices of the candidates that may be in a hypothesis cheaper than
     `incumbent` (and `keep`), the bound rule (`bounds(problem, incumbent)`: `member_bounds`,
-    `cover_bounds` or `relative_bounds`) applied until nothing changes (with fewer candidates the unions
-    shrink and the bounds of the others rise), and their bounds int64[len(rows)]."""
+    `cover_bounds` or `relative_bounds`) applied until nothing changes (with fewer
+    candidates the unions shrink and the bounds of the others rise), and their bounds
+    int64[len(rows)]."""
     rows = np.arange(p.size)
     lb = np.zeros(0, np.int64)
     while len(rows):

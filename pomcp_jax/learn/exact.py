@@ -6,11 +6,11 @@ and every candidate whose lower bound over all hypotheses containing it reaches 
 (`bounds.eliminate`: the bounds that cost R E to a fixpoint, then one pass of the covering
 bounds, R Q per level, then, where the problem is small enough, the ones relative to each
 candidate, R^2 E, to a fixpoint), and so is every candidate that a stronger one dominates
-(where few are left). clingo then solves a *pool*
-of the best single rules (quick: a better known hypothesis, and the proof where little is
-left), then one of everything left, each warm-started from the best hypothesis so far. The
-optimum is proven when no candidate is left or clingo exhausts a pool that holds every
-candidate still left: any cheaper H would have to use a candidate outside it.
+(where few are left). clingo then solves a *pool* of the best single rules (quick: a better
+known hypothesis, and the proof where little is left), then one of everything left, each
+warm-started from the best hypothesis so far. The optimum is proven when no candidate is
+left or clingo exhausts a pool that holds every candidate still left: any cheaper H would
+have to use a candidate outside it.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
