@@ -53,12 +53,16 @@ def simple_bounds(p: Problem) -> np.ndarray:
     return p.constant + p.length + p.penalty * p.weighted(p.bad | never[None, :])
 
 
+def _counterexample_weight(p: Problem) -> np.ndarray:
+    """int64[R]: g, the counterexample weight each candidate violates."""
+    return p.weighted(p.bad & pack(~p.positive)[None, :])
+
+
 def _levels(p: Problem):
     """(g, order, end, union, T): g int64[R]; order: candidates by g; end[r]: the last
     position of r's level in order; union uint64[R, W]: U at each position; T int64[R]:
     T(γ) at each position (exact at the end of a level, larger before it)."""
-    cex = pack(~p.positive)[None, :]
-    g = p.weighted(p.bad & cex)
+    g = _counterexample_weight(p)
     order = np.argsort(g, kind="stable")
     union = np.bitwise_or.accumulate(p.good[order], axis=0)
     end = np.searchsorted(g[order], g, side="right") - 1
@@ -94,10 +98,9 @@ def member_bounds(p: Problem, incumbent: int | None = None) -> np.ndarray:
 
 def single_costs(p: Problem) -> np.ndarray:
     """int64[R]: f({r}) for every candidate (one rule alone)."""
-    cex = pack(~p.positive)[None, :]
     wpos = int(p.weight[p.positive].sum())
     return (p.constant + p.length
-            + p.penalty * (wpos - p.weighted(p.good) + p.weighted(p.bad & cex)))
+            + p.penalty * (wpos - p.weighted(p.good) + _counterexample_weight(p)))
 
 
 def _prices(rule_of: np.ndarray, starts: np.ndarray, stops: np.ndarray, order: np.ndarray,
@@ -125,7 +128,7 @@ def cover_bounds(p: Problem, incumbent: int | None = None, levels: int = 24
     if not p.size:
         return np.zeros(0, np.int64)
     positive = p.positive
-    g = p.weighted(p.bad & pack(~positive)[None, :])
+    g = _counterexample_weight(p)
     derives = unpack(p.good, len(p.weight))[:, positive]  # [R, Q]
     q = derives.shape[1]
     cap = p.penalty * p.weight[positive]
@@ -224,18 +227,20 @@ def relative_bounds(p: Problem, incumbent: int | None = None, block: int = 512
     return np.maximum(cover_bounds(p), np.minimum(single_costs(p), with_others))
 
 
-def eliminate(p: Problem, incumbent: int, keep=(), bounds=member_bounds
-              ) -> tuple[np.ndarray, np.ndarray]:
+def eliminate(p: Problem, incumbent: int, keep=(), bounds=member_bounds,
+              passes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(rows, lower): indices of the candidates that may be in a hypothesis cheaper than
     `incumbent` (and `keep`), the bound rule (`bounds(problem, incumbent)`: `member_bounds`,
     `cover_bounds` or `relative_bounds`) applied until nothing changes (with fewer
-    candidates the unions shrink and the bounds of the others rise), and their bounds
-    int64[len(rows)]."""
+    candidates the unions shrink and the bounds of the others rise) or `passes` times, and
+    their bounds int64[len(rows)]."""
     rows = np.arange(p.size)
     lb = np.zeros(0, np.int64)
-    while len(rows):
+    done = 0
+    while len(rows) and (passes is None or done < passes):
         lb = bounds(p.take(rows), incumbent)
         ok = (lb < incumbent) | np.isin(rows, keep)
+        done += 1
         if ok.all():
             break
         rows, lb = rows[ok], lb[ok]

@@ -120,9 +120,9 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
     if len(rows):  # one pass of the covering bounds (R Q per level: a fixpoint costs more)
-        lower = B.cover_bounds(p.take(rows))
-        kept = (lower < cost) | np.isin(rows, best)
-        rows, lower = rows[kept], lower[kept]
+        kept, lower = B.eliminate(p.take(rows), cost, np.flatnonzero(np.isin(rows, best)),
+                                  B.cover_bounds, passes=1)
+        rows = rows[kept]
         sizes["covered"] = len(rows)
     if 0 < len(rows) <= max_relative:
         left = R.merge_examples(p.take(rows))  # fewer examples over fewer candidates
