@@ -121,3 +121,79 @@ def test_merge_identical_is_exact_when_every_hash_collides(monkeypatch):
     want = R.merge_identical(p).ids
     monkeypatch.setattr(R, "row_keys", lambda words: np.zeros(len(words), np.uint64))
     assert (R.merge_identical(p).ids == want).all()
+
+
+def conflicting_problem(seed: int, penalty: int):
+    """A random problem with planted conflicts (the traces' noise: the same context, a
+    different action): counterexamples violated by exactly the rules that derive a
+    positive no rule violates, and others violated by a superset of them."""
+    rng = np.random.default_rng(seed)
+    p = random_problem(seed, penalty)
+    good, bad = p.unpacked()
+    e = len(p.weight)
+    positives = np.flatnonzero(p.positive)
+    negatives = np.flatnonzero(~p.positive)
+    for n in negatives:
+        if len(positives) and rng.random() < 0.6:
+            i = rng.choice(positives)
+            bad[:, i] = False  # no rule violates it
+            bad[:, n] = good[:, i] | (rng.random(p.size) < 0.2 * (rng.random() < 0.5))
+    weight = rng.integers(1, 5, e)
+    return R.from_bool(good, bad, p.positive, weight, p.length, penalty)
+
+
+@pytest.mark.parametrize("seed,penalty", CASES[::2])
+def test_netting_out_conflicts_keeps_every_cost_and_relaxing_never_raises_one(seed, penalty):
+    p = conflicting_problem(seed, penalty)
+    costs = all_costs(p)
+    merged = R.merge_examples(p)
+    netted = R.cancel_conflicts(merged)
+    assert (all_costs(netted) == costs).all()  # every H, not just the best
+    relaxed = R.relax_conflicts(netted)
+    assert (all_costs(relaxed) <= costs).all()
+    assert relaxed.constant >= netted.constant >= merged.constant
+    for incumbent in sorted(set(costs.tolist()))[:3]:  # the bounds of the relaxation hold
+        kept = p.take(B.eliminate(relaxed, incumbent, bounds=B.cover_bounds)[0])
+        assert min(optimum(kept), incumbent) == costs.min()
+    proof = X.solve(p, time_limit=20, first_pool=4, anchors=3)
+    assert proof.optimal and proof.cost == costs.min()
+
+
+def test_conflicts_are_netted_out_often_and_raise_the_bound():
+    netted = relaxed = raised = 0
+    for seed in range(150):
+        p = conflicting_problem(seed, 1)
+        merged = R.merge_examples(p)
+        exact, loose = R.cancel_conflicts(merged), R.relax_conflicts(merged)
+        netted += exact.constant > merged.constant
+        relaxed += loose.constant > exact.constant
+        raised += B.threshold_bound(loose) > B.threshold_bound(merged)
+    assert netted > 50 and relaxed > 20 and raised > 20
+
+
+def test_a_conflicting_pair_costs_its_lighter_example_whatever_h_is():
+    # one rule derives the positive (weight 3) and violates the counterexample (weight 2):
+    # H = {} pays 3, H = {r} pays 2 + its length 1; netted: constant 2, the positive at 1
+    p = R.from_bool(np.array([[True, True]]), np.array([[False, True]]),
+                    np.array([True, False]), np.array([3, 2]), np.array([1]), 1)
+    netted = R.cancel_conflicts(p)
+    assert netted.constant == 2 and netted.weight.tolist() == [1]
+    assert all_costs(netted).tolist() == all_costs(p).tolist() == [3, 3]
+
+
+@pytest.mark.parametrize("rows,columns", [(1, 1), (7, 9), (64, 64), (130, 65), (4100, 3)])
+def test_transpose_swaps_rows_and_columns(rows, columns):
+    bits = np.random.default_rng(rows).random((rows, columns)) < 0.4
+    from pomcp_jax.learn.coverage import pack
+
+    swapped = R.transpose(pack(bits), columns)
+    assert (R.unpack(swapped, rows) == bits.T).all()
+    assert (R.transpose(swapped, rows) == pack(bits)).all()
+
+
+def test_merge_examples_is_exact_when_every_hash_collides(monkeypatch):
+    p = conflicting_problem(5, 1)
+    want = all_costs(R.merge_examples(p))
+    monkeypatch.setattr(R, "row_keys", lambda words: np.zeros(len(words), np.uint64))
+    merged = R.merge_examples(p)
+    assert (all_costs(merged) == want).all() and len(merged.weight) < len(p.weight)

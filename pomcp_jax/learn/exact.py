@@ -3,14 +3,16 @@
 No candidate is left out because of its rank. The exact reductions of `reduce` run first;
 then a known hypothesis (greedy + local search over the best single rules) gives a cost F,
 and every candidate whose lower bound over all hypotheses containing it reaches F is out
-(`bounds.eliminate`: the bounds that cost R E to a fixpoint, then one pass of the covering
-bounds, R Q per level, then, where the problem is small enough, the ones relative to each
-candidate, R^2 E, to a fixpoint), and so is every candidate that a stronger one dominates
-(where few are left). clingo then solves a *pool* of the best single rules (quick: a better
-known hypothesis, and the proof where little is left), then one of everything left, each
-warm-started from the best hypothesis so far. The optimum is proven when no candidate is
-left or clingo exhausts a pool that holds every candidate still left: any cheaper H would
-have to use a candidate outside it.
+(`bounds.eliminate`): first the bounds that cost R E, on every example; then the
+candidates left go on their merged examples with the conflicting pairs netted out (the
+same cost for every H of them), and the covering bounds (R Q per level) run in rounds on
+the relaxation of `reduce.relax_conflicts` (no H costs more there, so its bounds hold);
+where the problem is small enough, the bounds relative to each candidate (R^2 E) follow,
+and dominance by the strongest candidates. clingo then solves a *pool* of the best single
+rules (quick: a better known hypothesis, and the proof where little is left), then one of
+everything left, each warm-started from the best hypothesis so far. The optimum is proven
+when no candidate is left or clingo exhausts a pool that holds every candidate still
+left: any cheaper H would have to use a candidate outside it.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
@@ -19,8 +21,9 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
 optimum when it finished), the rest are the candidates left outside the pool, the
-threshold bound is `bounds.threshold_bound` and a candidate's bound is the one that kept it
-(`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran). gap = F - bound.
+threshold bound is `bounds.threshold_bound` of the relaxation and a candidate's bound is
+the one that kept it (`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran).
+gap = F - bound.
 """
 
 from __future__ import annotations
@@ -62,14 +65,17 @@ class Proof:
 class Prepared:
     """A head after the reductions and the bound, before the search.
 
-    p: the paying, distinct candidates (rows index p); rows: the rows still left (bound
-    and dominance); lower: int64[left] a lower bound on f(H) over every H of the rows left
-    that holds each row; order: those rows, best single rule first; best/cost: the known
-    hypothesis (rows of p) and its f."""
+    source: the paying, distinct candidates on every example (for reports); p: the
+    candidates still left (bound and dominance) on their merged examples, conflicting pairs
+    netted out (`reduce.cancel_conflicts`): every H of them costs the same in p as in
+    source; lower: int64[left] a lower bound on f(H) over every H of p that holds each
+    candidate; floor: one over every non-empty H of p; order: p's rows, best single rule
+    first; best/cost: the known hypothesis (rows of p) and its f."""
 
+    source: R.Problem
     p: R.Problem
-    rows: np.ndarray
     lower: np.ndarray
+    floor: int
     order: np.ndarray
     best: tuple[int, ...]
     cost: int
@@ -78,34 +84,41 @@ class Prepared:
 
     @property
     def left(self) -> int:
-        return len(self.rows)
+        return self.p.size
 
 
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
             anchors: int = 64, max_dominance: int = 2048,
-            max_relative: int = 2048, relative_cells: int = 20_000_000_000) -> Prepared:
+            max_relative: int = 2048, relative_cells: int = 20_000_000_000,
+            rounds_until: int = 8) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
     issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
     fewer where pool x examples would pass `greedy_cells` (greedy scans bool[pool, E]).
-    The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow the
-    cheap ones where at most `max_relative` candidates are left and left^2 x examples
-    (merged over what is left) is at most `relative_cells`: fixed sizes, not the clock, so
-    that the result does not depend on the machine's load. Dominance by the `anchors`
-    strongest candidates is checked only when at most `max_dominance` candidates are left
-    (a proof is then within reach; it costs R W per anchor)."""
+    After the cheap bounds, the candidates left go on their merged examples with the
+    conflicting pairs netted out; the covering bounds then run on the relaxation of
+    `reduce.relax_conflicts` (it costs no more than p for any H, so its bounds hold for
+    p), each round on the candidates the last one left, until a round drops fewer than
+    1/`rounds_until` of them.
+    The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow where
+    at most `max_relative` candidates are left and left^2 x examples is at most
+    `relative_cells`: fixed sizes, not the clock, so that the result does not depend on the
+    machine's load. Dominance by the `anchors` strongest candidates is checked only when at
+    most `max_dominance` candidates are left (a proof is then within reach; it costs R W
+    per anchor)."""
     t0 = time.perf_counter()
     sizes = {"candidates": p.size}
     p = R.drop_unpaying(p)
     sizes["paying"] = p.size
-    p = R.merge_identical(p)
+    source = p = R.merge_identical(p)
     sizes["distinct"] = p.size
     seconds = {"reduce": time.perf_counter() - t0}
     empty = p.cost(())
     if not p.size:
         sizes["left"] = 0
         none = np.zeros(0, np.int64)
-        return Prepared(p, none, none, none, (), empty, sizes, {**seconds, "bound": 0.0})
+        return Prepared(source, p, none, empty, none, (), empty, sizes,
+                        {**seconds, "bound": 0.0})
     # a known hypothesis: greedy (+ local search) over the best single rules
     t1 = time.perf_counter()
     single = B.single_costs(p)
@@ -115,30 +128,46 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     start = [int(top[i]) for i in S.greedy(good, bad, p.positive, p.weight,
                                             p.length[top], penalty=p.penalty)]
     best, cost = ((), empty) if p.cost(start) >= empty else (tuple(start), p.cost(start))
-    # the bound rule (cheap bounds, covering bounds, then relative ones), then dominance
-    # by the strongest candidates (the known rules stay)
+    # the cheap bounds on every example, then the candidates left on their own examples
     rows, lower = B.eliminate(p, cost, keep=best)
     sizes["bounded"] = len(rows)
-    if len(rows):  # one pass of the covering bounds (R Q per level: a fixpoint costs more)
-        kept, lower = B.eliminate(p.take(rows), cost, np.flatnonzero(np.isin(rows, best)),
-                                  B.cover_bounds, passes=1)
-        rows = rows[kept]
-        sizes["covered"] = len(rows)
-    if 0 < len(rows) <= max_relative:
-        left = R.merge_examples(p.take(rows))  # fewer examples over fewer candidates
-        if len(rows) ** 2 * len(left.weight) <= relative_cells:
-            kept, lower = B.eliminate(left, cost, np.flatnonzero(np.isin(rows, best)),
-                                      B.relative_bounds)
-            rows = rows[kept]
-            sizes["relative"] = len(rows)
-    if len(rows) <= max_dominance:  # it only matters where a proof is within reach
-        strong = np.argsort(single[rows], kind="stable")[:anchors]
-        dom = R.dominated(p.take(rows), strong) & ~np.isin(rows, best)
-        rows, lower = rows[~dom], lower[~dom]
-    sizes["left"] = len(rows)
+
+    def restrict(q: R.Problem, kept: np.ndarray):  # (problem, known rules, single costs)
+        nonlocal best, single
+        best = tuple(int(i) for i in np.flatnonzero(np.isin(kept, best)))
+        single = single[kept]
+        return R.cancel_conflicts(R.merge_examples(q.take(kept)))
+
+    p = restrict(p, rows)
+    relaxed = R.relax_conflicts(p)
+    while p.size:  # rounds of the covering bounds (R Q per level)
+        kept, lower = B.eliminate(relaxed, cost, best, B.cover_bounds, passes=1)
+        if len(kept) == p.size:
+            break
+        dropped = p.size - len(kept)
+        p = restrict(p, kept)
+        relaxed = R.relax_conflicts(p)
+        if dropped * rounds_until < p.size + dropped:  # a round that drops little: stop
+            break
+    sizes["covered"] = p.size
+    if 0 < p.size <= max_relative and p.size ** 2 * len(relaxed.weight) <= relative_cells:
+        kept, lower = B.eliminate(relaxed, cost, best, B.relative_bounds)
+        if len(kept) < p.size:
+            p = restrict(p, kept)
+            relaxed = R.relax_conflicts(p)
+        sizes["relative"] = p.size
+    if p.size <= max_dominance:  # it only matters where a proof is within reach
+        strong = np.argsort(single, kind="stable")[:anchors]
+        dom = R.dominated(p, strong) & ~np.isin(np.arange(p.size), best)
+        if dom.any():
+            lower = lower[~dom]
+            p = restrict(p, np.flatnonzero(~dom))
+            relaxed = R.relax_conflicts(p)
+    sizes["left"] = p.size
+    floor = B.threshold_bound(relaxed)
     seconds["bound"] = time.perf_counter() - t1
-    order = rows[np.argsort(single[rows], kind="stable")]
-    return Prepared(p, rows, lower, order, best, cost, sizes, seconds)
+    order = np.argsort(single, kind="stable")
+    return Prepared(source, p, lower, floor, order, best, cost, sizes, seconds)
 
 
 def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: int) -> bool:
@@ -168,9 +197,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
 
     if not prep.left:
         return finish(cost, 0)
-    q = p.take(prep.rows)  # the bounds below hold for hypotheses of what is left
     lb = prep.lower
-    position = {int(r): i for i, r in enumerate(prep.rows)}
     k = first_pool
     while True:
         pool = np.sort(prep.order[:k])
@@ -187,7 +214,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
             best, cost = found, p.cost(found)
         # the candidates outside the pool that could still beat the best hypothesis
         rest = lb < cost
-        rest[[position[int(r)] for r in pool]] = False
+        rest[pool] = False
         if sel.optimal and not rest.any():
             return finish(cost, len(pool))
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
@@ -197,7 +224,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
     # a non-empty H holds some candidate left: it costs at least that one's bound
     members = min(p.cost(()), int(lb.min()))
-    return finish(min(cost, max(B.threshold_bound(q), pooled, members)), len(pool))
+    return finish(min(cost, max(prep.floor, pooled, members)), len(pool))
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",

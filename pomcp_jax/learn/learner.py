@@ -120,7 +120,7 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
     t0, c0 = time.perf_counter(), time.process_time()
     proof = X.search(job.prep, time_limit, strategy, conflicts)
     t1, c1 = time.perf_counter(), time.process_time()
-    p = job.prep.p
+    p = job.prep.source  # every example: the rules' coverage as reported
     rows = [int(np.flatnonzero(p.ids == r)[0]) for r in proof.chosen]
     good, bad = p.take(np.array(rows, np.int64)).unpacked()
     w, positive = p.weight, p.positive

@@ -17,9 +17,14 @@ many random instances:
 * unpaying: P * w(good[r]) <= len(r): dropping r from any H loses at most w(good[r]) of
   coverage and saves len(r), so an optimal H without r exists;
 * identical: rules with the same (good, bad) keep the shortest;
-* examples (per clingo pool, `select`): examples with the same columns merge (weights add);
-  a positive example no rule derives is a constant cost, a counterexample no rule violates
-  a constant 0;
+* examples: examples with the same columns merge (weights add); a positive example no
+  rule derives is a constant cost, a counterexample no rule violates a constant 0;
+* conflicting pairs: a positive example e no rule violates and a counterexample n that
+  exactly the rules deriving e violate: H covers e iff it violates n, so the pair costs
+  P * min(w_e, w_n) plus the excess of the heavier one (same contexts, different actions:
+  the traces' noise). `relax_conflicts` nets out the pairs where the rules deriving e are
+  only a subset of those violating n: every H then costs at least as much in p as in the
+  result, which is used for lower bounds only;
 * bound: when a lower bound on f(H) over every H containing r (`bounds.member_bounds`,
   `bounds.relative_bounds`) is >= the cost F of a known hypothesis, no H containing r
   beats it;
@@ -36,7 +41,6 @@ import dataclasses
 import numpy as np
 
 from pomcp_jax.learn.coverage import pack, popcount_weight, row_keys, weight_planes
-from pomcp_jax.learn.select import merge_examples as merge_columns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,14 +119,123 @@ def from_bool(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight, le
     return problem(pack(pos), pack(bad), positive, weight, length, penalty)
 
 
+def transpose(words: np.ndarray, columns: int, block: int = 4096) -> np.ndarray:
+    """uint64[R, W] bits over `columns` -> uint64[columns, ceil(R / 64)]: the same bit
+    matrix with rows and columns swapped. Rows go in blocks (block x columns bools at a
+    time); each byte of the result is assembled from 8 consecutive rows with shifts over
+    contiguous memory (a strided bit-pack along rows is several times slower)."""
+    rows = words.shape[0]
+    out = np.zeros((-(-rows // 64) * 8, columns), np.uint8)  # [row bytes, columns]
+    for start in range(0, rows, block):  # block is a multiple of 8: byte-aligned
+        bits = unpack(words[start:start + block], columns)
+        if len(bits) % 8:
+            bits = np.concatenate([bits, np.zeros((-len(bits) % 8, columns), bool)])
+        planes = bits.view(np.uint8).reshape(len(bits) // 8, 8, columns)
+        byte = planes[:, 0].copy()
+        for k in range(1, 8):
+            byte |= planes[:, k] << k
+        out[start // 8:start // 8 + len(byte)] = byte
+    return np.ascontiguousarray(out.T).view(np.uint64)
+
+
 def merge_examples(p: Problem) -> Problem:
     """The same problem on fewer examples: those with identical columns over p's candidates
     merged (weights add), a positive example no candidate derives moved into the constant
-    and a counterexample no candidate violates dropped (`select.merge_examples`). Every H
-    costs the same in both."""
-    good, bad, positive, weight, lost = merge_columns(*p.unpacked(), p.positive, p.weight)
-    return dataclasses.replace(p, good=pack(good), bad=pack(bad), positive=positive,
-                               weight=weight, constant=p.constant + p.penalty * lost)
+    and a counterexample no candidate violates dropped. Every H costs the same in both.
+
+    Columns are grouped by a hash of their bits (on the transposed matrices: no R x E
+    bools at once) and every column of a group is checked against the group's first;
+    should a hash ever collide, the exact column-wise unique is used instead."""
+    e = len(p.weight)
+    good, bad = transpose(p.good, e), transpose(p.bad, e)  # [E, ceil(R / 64)]
+    with np.errstate(over="ignore"):
+        key = (row_keys(good) * np.uint64(0x9E3779B97F4A7C15) + row_keys(bad)
+               + p.positive.astype(np.uint64))
+    order = np.lexsort((np.arange(e), key))
+    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    group = np.cumsum(first) - 1  # group of order[i]
+    rep = order[first]
+    same = ((good[order] == good[rep[group]]).all(1) & (bad[order] == bad[rep[group]]).all(1)
+            & (p.positive[order] == p.positive[rep[group]]))
+    if not same.all():  # a collision: the exact path
+        columns = np.concatenate([p.positive[:, None].astype(np.uint64), good, bad], axis=1)
+        _, rep, inverse = np.unique(columns, axis=0, return_index=True, return_inverse=True)
+        group = inverse.reshape(-1)[order]
+    weight = np.bincount(group, weights=p.weight[order], minlength=len(rep)).astype(np.int64)
+    positive = p.positive[rep]
+    never_derived = positive & ~good[rep].any(1)
+    never_violated = ~positive & ~bad[rep].any(1)
+    keep = ~never_derived & ~never_violated
+    cols = rep[keep]
+    return dataclasses.replace(
+        p, good=transpose(good[cols], p.size), bad=transpose(bad[cols], p.size),
+        positive=positive[keep], weight=weight[keep],
+        constant=p.constant + p.penalty * int(weight[never_derived].sum()))
+
+
+def _net(p: Problem, pairs, good: np.ndarray, bad: np.ndarray) -> Problem:
+    """p with each (positive, counterexample, amount) of `pairs` taken off both weights and
+    P * amount added to the constant; examples left with no weight dropped. good, bad:
+    p's bits transposed (`transpose`: uint64[E, ceil(R / 64)])."""
+    weight = p.weight.copy()
+    for e, n, amount in pairs:
+        weight[e] -= amount
+        weight[n] -= amount
+    keep = weight > 0
+    paid = sum(amount for _, _, amount in pairs)
+    return dataclasses.replace(
+        p, good=transpose(good[keep], p.size), bad=transpose(bad[keep], p.size),
+        positive=p.positive[keep], weight=weight[keep], constant=p.constant + p.penalty * paid)
+
+
+def cancel_conflicts(p: Problem) -> Problem:
+    """The same problem with every conflicting pair netted out: a positive example e that
+    no candidate violates and a counterexample n violated by exactly the candidates that
+    derive e. For every H, e is covered iff n is violated, so the pair costs
+    P * min(w_e, w_n) whatever H is, plus the heavier one's excess as an example of its own
+    kind. Every H costs the same in both (after `merge_examples`, columns are distinct, so
+    each e has at most one such n)."""
+    e = len(p.weight)
+    good, bad = transpose(p.good, e), transpose(p.bad, e)
+    free = np.flatnonzero(p.positive & ~bad.any(1))
+    by_column = {good[i].tobytes(): int(i) for i in free}
+    pairs = []
+    for n in np.flatnonzero(~p.positive):
+        i = by_column.get(bad[n].tobytes())
+        if i is not None:
+            pairs.append((i, int(n), int(min(p.weight[i], p.weight[n]))))
+    return _net(p, pairs, good, bad) if pairs else p
+
+
+def relax_conflicts(p: Problem) -> Problem:
+    """A problem that costs no more than p for any H (a relaxation, for lower bounds only):
+    a positive example e and a counterexample n such that every candidate that derives e
+    (good[:, e]) violates n: an H that covers e violates n, so the two cost at least
+    P * min of their weights together. Pairs are matched greedily (the positives with the
+    fewest partners first), each unit of weight in at most one pair, and netted out as in
+    `cancel_conflicts`. e's partners are the counterexamples in the AND of the bad rows of
+    the candidates that derive it."""
+    e = len(p.weight)
+    good, bad = transpose(p.good, e), transpose(p.bad, e)
+    derivers = unpack(good, p.size)  # [E, R]
+    negative = pack(~p.positive)
+    partners = {}
+    for i in np.flatnonzero(p.positive):
+        words = np.bitwise_and.reduce(p.bad[derivers[i]], axis=0) & negative
+        if words.any():
+            partners[int(i)] = np.flatnonzero(unpack(words[None], e)[0])
+    weight = p.weight.copy()  # what is left to match
+    pairs = []
+    for i in sorted(partners, key=lambda i: len(partners[i])):
+        for n in partners[i]:
+            amount = int(min(weight[i], weight[n]))
+            if amount:
+                pairs.append((i, int(n), amount))
+                weight[i] -= amount
+                weight[n] -= amount
+            if not weight[i]:
+                break
+    return _net(p, pairs, good, bad) if pairs else p
 
 
 def drop_unpaying(p: Problem) -> Problem:
