@@ -149,6 +149,9 @@ def test_netting_out_conflicts_keeps_every_cost_and_relaxing_never_raises_one(se
     merged = R.merge_examples(p)
     netted = R.cancel_conflicts(merged)
     assert (all_costs(netted) == costs).all()  # every H, not just the best
+    fused = R.merge_examples(p, net_conflicts=True)
+    assert (all_costs(fused) == costs).all() and fused.constant == netted.constant
+    assert (fused.weight > 0).all()
     relaxed = R.relax_conflicts(netted)
     assert (all_costs(relaxed) <= costs).all()
     assert relaxed.constant >= netted.constant >= merged.constant
@@ -177,7 +180,7 @@ def test_a_conflicting_pair_costs_its_lighter_example_whatever_h_is():
     p = R.from_bool(np.array([[True, True]]), np.array([[False, True]]),
                     np.array([True, False]), np.array([3, 2]), np.array([1]), 1)
     netted = R.cancel_conflicts(p)
-    assert netted.constant == 2 and netted.weight.tolist() == [1]
+    assert netted.constant == 2 and netted.weight.tolist() == [1, 0]
     assert all_costs(netted).tolist() == all_costs(p).tolist() == [3, 3]
 
 

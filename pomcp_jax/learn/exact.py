@@ -90,7 +90,7 @@ class Prepared:
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
             anchors: int = 64, max_dominance: int = 2048,
             max_relative: int = 2048, relative_cells: int = 20_000_000_000,
-            rounds_until: int = 8) -> Prepared:
+            rounds_until: int = 8, cover_cells: int = 60_000_000) -> Prepared:
     """The exact reductions, a known hypothesis and the bound rule (module docstring).
     The known hypothesis is greedy's over the `greedy_pool` best single rules (1,024: on the
     issue's trace `east` costs 784 from there, 848 from 256, 766 from 4,096 at 4x the time),
@@ -99,7 +99,10 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     conflicting pairs netted out; the covering bounds then run on the relaxation of
     `reduce.relax_conflicts` (it costs no more than p for any H, so its bounds hold for
     p), each round on the candidates the last one left, until a round drops fewer than
-    1/`rounds_until` of them.
+    1/`rounds_until` of them. Both are skipped where candidates left x positive examples
+    passes `cover_cells` (6e7: on the issue's trace every head is below, on 1000 episodes
+    `east` and `target` are above, with gaps of thousands: the rounds would take most of
+    the budget and prove nothing).
     The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow where
     at most `max_relative` candidates are left and left^2 x examples is at most
     `relative_cells`: fixed sizes, not the clock, so that the result does not depend on the
@@ -136,20 +139,24 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
         nonlocal best, single
         best = tuple(int(i) for i in np.flatnonzero(np.isin(kept, best)))
         single = single[kept]
-        return R.cancel_conflicts(R.merge_examples(q.take(kept)))
+        return R.merge_examples(q.take(kept), net_conflicts=True)
 
-    p = restrict(p, rows)
-    relaxed = R.relax_conflicts(p)
-    while p.size:  # rounds of the covering bounds (R Q per level)
-        kept, lower = B.eliminate(relaxed, cost, best, B.cover_bounds, passes=1)
-        if len(kept) == p.size:
-            break
-        dropped = p.size - len(kept)
-        p = restrict(p, kept)
+    if len(rows) * int(p.positive.sum()) > cover_cells:  # no proof in reach: keep the time
+        best = tuple(int(i) for i in np.flatnonzero(np.isin(rows, best)))
+        p, single = p.take(rows), single[rows]
+        relaxed = p
+    else:
+        p = restrict(p, rows)
         relaxed = R.relax_conflicts(p)
+    while p.size and relaxed is not p:  # rounds of the covering bounds (R Q per level)
+        kept, lower = B.eliminate(relaxed, cost, best, B.cover_bounds, passes=1)
+        dropped = p.size - len(kept)
+        if dropped:
+            p = restrict(p, kept)
+            relaxed = R.relax_conflicts(p)
+        sizes["covered"] = p.size
         if dropped * rounds_until < p.size + dropped:  # a round that drops little: stop
             break
-    sizes["covered"] = p.size
     if 0 < p.size <= max_relative and p.size ** 2 * len(relaxed.weight) <= relative_cells:
         kept, lower = B.eliminate(relaxed, cost, best, B.relative_bounds)
         if len(kept) < p.size:

@@ -138,10 +138,12 @@ def transpose(words: np.ndarray, columns: int, block: int = 4096) -> np.ndarray:
     return np.ascontiguousarray(out.T).view(np.uint64)
 
 
-def merge_examples(p: Problem) -> Problem:
+def merge_examples(p: Problem, net_conflicts: bool = False) -> Problem:
     """The same problem on fewer examples: those with identical columns over p's candidates
-    merged (weights add), a positive example no candidate derives moved into the constant
-    and a counterexample no candidate violates dropped. Every H costs the same in both.
+    merged (weights add), a positive example no candidate derives moved into the constant,
+    a counterexample no candidate violates and an example of weight 0 dropped; with
+    `net_conflicts`, the conflicting pairs then netted out (`cancel_conflicts`). Every H
+    costs the same in both.
 
     Columns are grouped by a hash of their bits (on the transposed matrices: no R x E
     bools at once) and every column of a group is checked against the group's first;
@@ -162,30 +164,38 @@ def merge_examples(p: Problem) -> Problem:
         _, rep, inverse = np.unique(columns, axis=0, return_index=True, return_inverse=True)
         group = inverse.reshape(-1)[order]
     weight = np.bincount(group, weights=p.weight[order], minlength=len(rep)).astype(np.int64)
-    positive = p.positive[rep]
-    never_derived = positive & ~good[rep].any(1)
-    never_violated = ~positive & ~bad[rep].any(1)
-    keep = ~never_derived & ~never_violated
-    cols = rep[keep]
+    good, bad, positive = good[rep], bad[rep], p.positive[rep]
+    never_derived = positive & ~good.any(1)
+    constant = p.constant + p.penalty * int(weight[never_derived].sum())
+    if net_conflicts:
+        paid = _net(weight, _conflicts(good, bad, positive, weight))
+        constant += p.penalty * paid
+    keep = ~never_derived & (positive | bad.any(1)) & (weight > 0)
     return dataclasses.replace(
-        p, good=transpose(good[cols], p.size), bad=transpose(bad[cols], p.size),
-        positive=positive[keep], weight=weight[keep],
-        constant=p.constant + p.penalty * int(weight[never_derived].sum()))
+        p, good=transpose(good[keep], p.size), bad=transpose(bad[keep], p.size),
+        positive=positive[keep], weight=weight[keep], constant=constant)
 
 
-def _net(p: Problem, pairs, good: np.ndarray, bad: np.ndarray) -> Problem:
-    """p with each (positive, counterexample, amount) of `pairs` taken off both weights and
-    P * amount added to the constant; examples left with no weight dropped. good, bad:
-    p's bits transposed (`transpose`: uint64[E, ceil(R / 64)])."""
-    weight = p.weight.copy()
+def _conflicts(good: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray):
+    """[(e, n, amount)]: the conflicting pairs of distinct columns (`cancel_conflicts`);
+    good, bad: the bits transposed (uint64[E, ceil(R / 64)])."""
+    free = np.flatnonzero(positive & good.any(1) & ~bad.any(1))  # derived, never violated
+    by_column = {good[i].tobytes(): int(i) for i in free}
+    pairs = []
+    for n in np.flatnonzero(~positive):
+        i = by_column.get(bad[n].tobytes())
+        if i is not None:
+            pairs.append((i, int(n), int(min(weight[i], weight[n]))))
+    return pairs
+
+
+def _net(weight: np.ndarray, pairs) -> int:
+    """Takes each (positive, counterexample, amount) of `pairs` off both weights (in
+    place); returns the amount paid whatever H is (times P: the constant's share)."""
     for e, n, amount in pairs:
         weight[e] -= amount
         weight[n] -= amount
-    keep = weight > 0
-    paid = sum(amount for _, _, amount in pairs)
-    return dataclasses.replace(
-        p, good=transpose(good[keep], p.size), bad=transpose(bad[keep], p.size),
-        positive=p.positive[keep], weight=weight[keep], constant=p.constant + p.penalty * paid)
+    return sum(amount for _, _, amount in pairs)
 
 
 def cancel_conflicts(p: Problem) -> Problem:
@@ -193,49 +203,49 @@ def cancel_conflicts(p: Problem) -> Problem:
     no candidate violates and a counterexample n violated by exactly the candidates that
     derive e. For every H, e is covered iff n is violated, so the pair costs
     P * min(w_e, w_n) whatever H is, plus the heavier one's excess as an example of its own
-    kind. Every H costs the same in both (after `merge_examples`, columns are distinct, so
-    each e has at most one such n)."""
+    kind (one that nets to 0 weighs nothing). Every H costs the same in both. Columns must
+    be distinct (`merge_examples`), so each e has at most one such n."""
     e = len(p.weight)
-    good, bad = transpose(p.good, e), transpose(p.bad, e)
-    free = np.flatnonzero(p.positive & ~bad.any(1))
-    by_column = {good[i].tobytes(): int(i) for i in free}
-    pairs = []
-    for n in np.flatnonzero(~p.positive):
-        i = by_column.get(bad[n].tobytes())
-        if i is not None:
-            pairs.append((i, int(n), int(min(p.weight[i], p.weight[n]))))
-    return _net(p, pairs, good, bad) if pairs else p
+    weight = p.weight.copy()
+    paid = _net(weight, _conflicts(transpose(p.good, e), transpose(p.bad, e), p.positive,
+                                   weight))
+    return dataclasses.replace(p, weight=weight, constant=p.constant + p.penalty * paid)
 
 
-def relax_conflicts(p: Problem) -> Problem:
+def relax_conflicts(p: Problem, chunk: int = 32) -> Problem:
     """A problem that costs no more than p for any H (a relaxation, for lower bounds only):
     a positive example e and a counterexample n such that every candidate that derives e
     (good[:, e]) violates n: an H that covers e violates n, so the two cost at least
     P * min of their weights together. Pairs are matched greedily (the positives with the
     fewest partners first), each unit of weight in at most one pair, and netted out as in
-    `cancel_conflicts`. e's partners are the counterexamples in the AND of the bad rows of
-    the candidates that derive it."""
+    `cancel_conflicts` (examples that net to 0 stay, at weight 0). e's partners are the
+    counterexamples in the AND of the bad rows of the candidates that derive it, taken
+    `chunk` rows at a time, the rules that violate least first, until it is empty (for
+    most positives after the first chunk)."""
     e = len(p.weight)
-    good, bad = transpose(p.good, e), transpose(p.bad, e)
-    derivers = unpack(good, p.size)  # [E, R]
     negative = pack(~p.positive)
+    # the rules that violate least first: the AND is then empty after a few of them
+    q = p.take(np.argsort(np.bitwise_count(p.bad & negative).sum(1), kind="stable"))
+    derivers = unpack(transpose(q.good, e), q.size)  # [E, R]
     partners = {}
     for i in np.flatnonzero(p.positive):
-        words = np.bitwise_and.reduce(p.bad[derivers[i]], axis=0) & negative
+        words = negative
+        rules = np.flatnonzero(derivers[i])
+        for start in range(0, len(rules), chunk):
+            words = words & np.bitwise_and.reduce(q.bad[rules[start:start + chunk]], axis=0)
+            if not words.any():
+                break
         if words.any():
             partners[int(i)] = np.flatnonzero(unpack(words[None], e)[0])
     weight = p.weight.copy()  # what is left to match
-    pairs = []
+    paid = 0
     for i in sorted(partners, key=lambda i: len(partners[i])):
         for n in partners[i]:
             amount = int(min(weight[i], weight[n]))
-            if amount:
-                pairs.append((i, int(n), amount))
-                weight[i] -= amount
-                weight[n] -= amount
+            paid += _net(weight, [(i, int(n), amount)])
             if not weight[i]:
                 break
-    return _net(p, pairs, good, bad) if pairs else p
+    return dataclasses.replace(p, weight=weight, constant=p.constant + p.penalty * paid)
 
 
 def drop_unpaying(p: Problem) -> Problem:
