@@ -20,8 +20,8 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
                        min(f(empty H), min over everything left of its bound)))
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
-optimum when it finished), the rest are the candidates left outside the pool, the
-threshold bound is `bounds.threshold_bound` of the relaxation and a candidate's bound is
+optimum when it finished), the rest are the candidates left outside that pool (the larger
+of the two pools' min(...) is kept), the threshold bound is `bounds.threshold_bound` of the relaxation and a candidate's bound is
 the one that kept it (`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran).
 gap = F - bound.
 """
@@ -205,7 +205,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     if not prep.left:
         return finish(cost, 0)
     lb = prep.lower
-    k = first_pool
+    k, pooled = first_pool, 0
     while True:
         pool = np.sort(prep.order[:k])
         good, bad = p.take(pool).unpacked()
@@ -224,11 +224,12 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         rest[pool] = False
         if sel.optimal and not rest.any():
             return finish(cost, len(pool))
+        if sel.lower is not None:  # each pool's bound holds: keep the best of them
+            outside = int(lb[rest].min()) if rest.any() else cost
+            pooled = max(pooled, min(p.constant + sel.lower, outside))
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
         if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
             break
-    outside = int(lb[rest].min()) if rest.any() else cost
-    pooled = 0 if sel.lower is None else min(p.constant + sel.lower, outside)
     # a non-empty H holds some candidate left: it costs at least that one's bound
     members = min(p.cost(()), int(lb.min()))
     return finish(min(cost, max(prep.floor, pooled, members)), len(pool))
