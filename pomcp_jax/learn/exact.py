@@ -21,9 +21,9 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
 optimum when it finished), the rest are the candidates left outside that pool (the larger
-of the two pools' min(...) is kept), the threshold bound is `bounds.threshold_bound` of the relaxation and a candidate's bound is
-the one that kept it (`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran).
-gap = F - bound.
+of the two pools' min(...) is kept), the threshold bound is `bounds.threshold_bound` of
+the relaxation and a candidate's bound is the one that kept it (`bounds.cover_bounds`, or
+`bounds.relative_bounds` where they ran). gap = F - bound.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000
     1/`rounds_until` of them. Both are skipped where candidates left x positive examples
     passes `cover_cells` (6e7: on the issue's trace every head is below, on 1000 episodes
     `east` and `target` are above, with gaps of thousands: the rounds would take most of
-    the budget and prove nothing).
+    the budget and prove nothing); the gate also bounds the relaxation's bool[Q, R] (60 MB).
     The bounds relative to each candidate (`bounds.relative_bounds`, R^2 E) follow where
     at most `max_relative` candidates are left and left^2 x examples is at most
     `relative_cells`: fixed sizes, not the clock, so that the result does not depend on the

@@ -226,17 +226,18 @@ def relax_conflicts(p: Problem, chunk: int = 32) -> Problem:
     negative = pack(~p.positive)
     # the rules that violate least first: the AND is then empty after a few of them
     q = p.take(np.argsort(np.bitwise_count(p.bad & negative).sum(1), kind="stable"))
-    derivers = unpack(transpose(q.good, e), q.size)  # [E, R]
+    positives = np.flatnonzero(p.positive)
+    derivers = unpack(transpose(q.good, e)[positives], q.size)  # [Q, R]
     partners = {}
-    for i in np.flatnonzero(p.positive):
+    for i, rows in zip(positives.tolist(), derivers):
         words = negative
-        rules = np.flatnonzero(derivers[i])
+        rules = np.flatnonzero(rows)
         for start in range(0, len(rules), chunk):
             words = words & np.bitwise_and.reduce(q.bad[rules[start:start + chunk]], axis=0)
             if not words.any():
                 break
         if words.any():
-            partners[int(i)] = np.flatnonzero(unpack(words[None], e)[0])
+            partners[i] = np.flatnonzero(unpack(words[None], e)[0])
     weight = p.weight.copy()  # what is left to match
     paid = 0
     for i in sorted(partners, key=lambda i: len(partners[i])):
