@@ -200,3 +200,13 @@ def test_merge_examples_is_exact_when_every_hash_collides(monkeypatch):
     monkeypatch.setattr(R, "row_keys", lambda words: np.zeros(len(words), np.uint64))
     merged = R.merge_examples(p)
     assert (all_costs(merged) == want).all() and len(merged.weight) < len(p.weight)
+
+
+@pytest.mark.parametrize("seed", range(0, 150, 5))
+@pytest.mark.parametrize("gates", [{"cover_cells": 0}, {"rounds_until": 1},
+                                   {"max_relative": 0, "max_dominance": 0}])
+def test_every_gate_of_prepare_keeps_the_proof_exact(seed, gates):
+    p = conflicting_problem(seed, 1 + seed % 3)
+    proof = X.search(X.prepare(p, anchors=3, **gates), time_limit=20, first_pool=4)
+    assert proof.optimal and proof.cost == optimum(p)
+    assert p.cost(np.searchsorted(p.ids, proof.chosen)) == proof.cost
