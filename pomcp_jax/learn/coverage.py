@@ -149,9 +149,22 @@ def weight_planes(weight: np.ndarray) -> list[tuple[int, np.ndarray]]:
     return planes
 
 
-def row_keys(words: np.ndarray) -> np.ndarray:
-    """uint64[R]: a hash of each row of `words` [R, W] (random odd multipliers, wrapping).
-    Only a grouping hint: `reduce.merge_identical` checks every group against its first."""
+def row_keys(words: np.ndarray, block: int = 4096) -> np.ndarray:
+    """uint64[R]: a hash of each row of `words` [R, W]: each word mixed (splitmix64's
+    finalizer), then summed with random odd multipliers, wrapping. Without the mixing a
+    product mod 2^64 only carries bits upwards: rows that differ in the top bit of two
+    words, common in bitsets, would always collide. Only a grouping hint:
+    `reduce.merge_identical` and `reduce.merge_examples` check every group against its
+    first. Rows go in blocks (R x W temporaries would cost more in page faults)."""
     mult = np.random.default_rng(0x5EED).integers(1, 2**63, words.shape[1], np.uint64) | 1
+    out = np.empty(words.shape[0], np.uint64)
     with np.errstate(over="ignore"):
-        return (words * mult[None, :]).sum(1, dtype=np.uint64)
+        for start in range(0, words.shape[0], block):
+            z = words[start:start + block] ^ (words[start:start + block] >> np.uint64(30))
+            z *= np.uint64(0xBF58476D1CE4E5B9)
+            z ^= z >> np.uint64(27)
+            z *= np.uint64(0x94D049BB133111EB)
+            z ^= z >> np.uint64(31)
+            z *= mult[None, :]
+            out[start:start + block] = z.sum(1, dtype=np.uint64)
+    return out
