@@ -210,3 +210,16 @@ def test_every_gate_of_prepare_keeps_the_proof_exact(seed, gates):
     proof = X.search(X.prepare(p, anchors=3, **gates), time_limit=20, first_pool=4)
     assert proof.optimal and proof.cost == optimum(p)
     assert p.cost(np.searchsorted(p.ids, proof.chosen)) == proof.cost
+
+
+def test_row_keys_tell_apart_rows_that_differ_in_the_top_bits():
+    # bitsets often differ only in high bits; a plain weighted sum mod 2^64 maps every
+    # one-hot top-bit row to the same key, and merging then falls back to the slow path
+    from pomcp_jax.learn.coverage import row_keys
+
+    rows = np.zeros((96, 3), np.uint64)
+    for i in range(96):
+        rows[i, i % 3] = np.uint64(1) << np.uint64(63 - i // 3)
+    keys = row_keys(np.concatenate([rows, rows[:5]]))
+    assert len(np.unique(keys[:96])) == 96 and (keys[96:] == keys[:5]).all()
+    assert (row_keys(rows, block=7) == keys[:96]).all()  # blocks do not change a key
