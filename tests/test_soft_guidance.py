@@ -48,7 +48,8 @@ def test_default_prior_with_the_papers_battery_rules_reaches_the_goal():
 
 def test_papers_pseudo_visits_on_every_node_loop_on_battery():
     # The contrast that makes the test above able to fail: N = 10 at V = c everywhere.
-    results = _run(BATTERY, "rules/battery_paper.lp", 512, 6, prior_form="visits")
+    # Two episodes, not six: each plays all 1,000 steps (six took 87 s of the suite).
+    results = _run(BATTERY, "rules/battery_paper.lp", 512, 2, prior_form="visits")
     assert (np.asarray(results.steps) == BATTERY.max_steps).all()
 
 
