@@ -8,9 +8,8 @@ gets where the learner's budget ends with a gap (docs/results.md 3).
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
 jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1: lost), one
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
-Either way the whole-space bound is the one `exact.search` reports with that pool (every
-candidate left): the larger of the solver's, the threshold bound and the smallest bound of a
-candidate left, capped by the known cost (a cheaper hypothesis holds only candidates left).
+Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
+bound (the pool holds every candidate left), as `exact.search` reports it.
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 
-def milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
+def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
     """(rows chosen or None, dual bound + constant or -inf, status) of the MILP of problem `q`."""
     from scipy import sparse
     from scipy.optimize import Bounds, LinearConstraint
@@ -81,6 +80,9 @@ def main() -> int:
     t0 = time.perf_counter()
     prep = prepare_head(build_examples(traces, sig), bias, sig, args.head, with_var).prep
     q = prep.p
+    if not prep.left:
+        ap.exit(message=f"{args.head}: no candidate left: the reductions prove cost "
+                        f"{prep.cost} optimal\n")
     print(f"{args.head}: {prep.left:,} candidates left, known hypothesis {prep.cost}, "
           f"prepared in {time.perf_counter() - t0:.1f} s", flush=True)
     t1 = time.perf_counter()
@@ -91,11 +93,10 @@ def main() -> int:
         chosen, status = tuple(sel.chosen), "optimal" if sel.optimal else "time limit"
         lower = float("-inf") if sel.lower is None else q.constant + sel.lower
     else:
-        chosen, lower, status = milp(q, args.seconds)
+        chosen, lower, status = solve_milp(q, args.seconds)
     found = None if chosen is None else q.cost(chosen)
     best = prep.cost if found is None else min(prep.cost, found)
-    members = min(q.cost(()), int(prep.lower.min()))
-    bound = min(best, max(prep.floor, lower, members))
+    bound = prep.bound(best, lower)
     out = {"head": args.head, "solver": args.solver, "seconds": time.perf_counter() - t1,
            "left": prep.left, "known": prep.cost, "found": found, "status": status,
            "solver_bound": lower, "bound": bound, "best": best}

@@ -86,6 +86,13 @@ class Prepared:
     def left(self) -> int:
         return self.p.size
 
+    def bound(self, cost: int, pooled: int = 0) -> int:
+        """A lower bound on the optimum over the whole space, given the best cost found and
+        a pool bound `pooled` (the module docstring's formula): a non-empty H holds some
+        candidate left, so it costs at least that one's bound. Needs a candidate left."""
+        members = min(self.p.cost(()), int(self.lower.min()))
+        return min(cost, max(self.floor, pooled, members))
+
 
 def prepare(p: R.Problem, greedy_pool: int = 1024, greedy_cells: int = 3_000_000,
             anchors: int = 64, max_dominance: int = 2048,
@@ -230,9 +237,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
         if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
             break
-    # a non-empty H holds some candidate left: it costs at least that one's bound
-    members = min(p.cost(()), int(lb.min()))
-    return finish(min(cost, max(prep.floor, pooled, members)), len(pool))
+    return finish(prep.bound(cost, pooled), len(pool))
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",
