@@ -45,10 +45,10 @@ def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
         (np.concatenate([-np.ones(m), np.ones(m)]),
          (np.tile(np.arange(m), 2), np.concatenate([viol_rule, r + viol_example]))),
         shape=(m, r + e))
-    lower = np.concatenate([np.ones(len(positives)), np.zeros(m)])
+    at_least = np.concatenate([np.ones(len(positives)), np.zeros(m)])
     cost = np.concatenate([q.length, q.penalty * q.weight]).astype(np.float64)
     print(f"  MILP: {cover.shape[0] + m:,} rows, {cover.nnz + pairs.nnz:,} nonzeros", flush=True)
-    res = highs(cost, constraints=LinearConstraint(sparse.vstack([cover, pairs]), lower),
+    res = highs(cost, constraints=LinearConstraint(sparse.vstack([cover, pairs]), at_least),
                 integrality=np.concatenate([np.ones(r), np.zeros(e)]), bounds=Bounds(0, 1),
                 options={"time_limit": seconds, "mip_rel_gap": 0.0})
     chosen = None if res.x is None else tuple(int(i) for i in np.flatnonzero(res.x[:r] > 0.5))
