@@ -1,13 +1,15 @@
 """Long exact runs on one head's candidates left by `exact.prepare`: how far clingo or a MILP
 gets where the learner's budget ends with a gap (docs/results.md 3).
 
-    python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp] [--seconds 300]
+    python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp|lp] [--seconds 300]
         [--bias FILE] [--json OUT]
 
 `clingo`: `select.select` (core-guided, `usc`) on every candidate left, warm-started from the
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
 jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1: lost), one
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
+`lp`: a bound only: the same MILP's LP relaxation, strengthened by cuts (`solve_cut_lp`), with
+HiGHS's own Python module (`pip install highspy`: it keeps the basis between rounds).
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
 bound (the pool holds every candidate left), as `exact.search` reports it.
 """
@@ -57,11 +59,87 @@ def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
     return chosen, lower, res.message
 
 
+def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, str]:
+    """(a proven lower bound on the optimum of problem `q`, rounds, HiGHS's last status): the
+    LP relaxation of the MILP above, in rounds. Each round adds the pair rows z_n >= x_r the
+    solution violates and, for each positive e, the `per_positive` most violated cover cuts
+
+        z_e + z_n + sum of x_r over the rules r deriving e that do not violate n  >= 1,
+
+    valid for every H: H loses e, or covers it with a rule that keeps n, or else each rule of
+    H deriving e violates n. Near-duplicate rules share a positive's cover fractionally and
+    pay each counterexample they all violate a fraction; the cuts charge that counterexample
+    in full. The bound is the Lagrangian of each round's duals y >= 0,
+    b.y + sum_j min(0, c_j - (A^T y)_j), in integers (y scaled by 2^24, floored), so it holds
+    whatever the solver's tolerance; the best round's is kept. It stops when nothing is
+    violated (the LP optimum over every pair row and cover cut), when HiGHS ends a solve
+    without an optimum, or at `seconds`."""
+    import highspy
+    from scipy import sparse
+
+    good, bad = q.unpacked()
+    r, e = good.shape
+    positives = np.flatnonzero(q.positive)
+    cost = np.concatenate([q.length, q.penalty * q.weight]).astype(np.int64)
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.addCols(r + e, cost.astype(np.float64), np.zeros(r + e), np.ones(r + e), 0,
+              np.zeros(r + e, np.int32), np.zeros(0, np.int32), np.zeros(0))
+    rows, coefs, rhs = [], [], []  # A v >= b, in HiGHS's row order
+
+    def add(index_lists, coef_lists, lower):
+        starts = np.cumsum([0] + [len(i) for i in index_lists[:-1]]).astype(np.int32)
+        index, coef = np.concatenate(index_lists), np.concatenate(coef_lists)
+        h.addRows(len(index_lists), lower, np.full(len(lower), highspy.kHighsInf), len(index),
+                  starts, index.astype(np.int32), coef.astype(np.float64))
+        rows.extend(index_lists), coefs.extend(coef_lists), rhs.extend(lower)
+
+    def cover(lists):  # sum of the variables >= 1
+        add(lists, [np.ones(len(i)) for i in lists], np.ones(len(lists)))
+
+    cover([np.append(np.flatnonzero(good[:, i]), r + i) for i in positives])
+    scale, best, deadline = 1 << 24, -(1 << 62), time.perf_counter() + seconds
+    for round_ in range(1, 10_000):
+        h.setOptionValue("time_limit", max(deadline - time.perf_counter(), 1.0))
+        h.run()
+        status = h.modelStatusToString(h.getModelStatus())
+        solution = h.getSolution()
+        y = np.floor(np.maximum(np.asarray(solution.row_dual), 0) * scale).astype(np.int64)
+        n = len(y)
+        lengths = [len(i) for i in rows[:n]]
+        a = sparse.csr_matrix((np.concatenate(coefs[:n]).astype(np.int64),
+                               (np.repeat(np.arange(n), lengths), np.concatenate(rows[:n]))),
+                              shape=(n, r + e))
+        lagrangian = int(np.asarray(rhs[:n], np.int64) @ y) + int(
+            np.minimum(cost * scale - a.T @ y, 0).sum())
+        best = max(best, -(-lagrangian // scale))  # the optimum is an integer
+        v = np.asarray(solution.col_value)
+        x, z = v[:r], v[r:]
+        used = np.flatnonzero(x > 1e-9)
+        rule, example = np.nonzero(bad[used] & (z < x[used, None] - 1e-7))
+        pairs = [np.array([r + j, used[i]]) for i, j in zip(rule, example)]
+        derive = good[used][:, positives].T * x[used]  # [Q, used]
+        short = (1 - z[positives] - derive.sum(1))[:, None] + derive @ bad[used] - z
+        short[np.arange(len(positives)), positives] = -1
+        top = np.argsort(-short, axis=1)[:, :per_positive]
+        cuts = [np.concatenate([np.flatnonzero(good[:, i] & ~bad[:, j]), [r + i, r + j]])
+                for k, i in enumerate(positives) for j in top[k] if short[k, j] > 1e-6]
+        print(f"  round {round_} ({status}): LP {h.getInfo().objective_function_value + q.constant:.2f}, "
+              f"bound {best + q.constant}, {len(pairs)} pair rows and {len(cuts)} cuts added",
+              flush=True)
+        if (not pairs and not cuts) or status != "Optimal" or time.perf_counter() >= deadline:
+            return best + q.constant, round_, status
+        if pairs:
+            add(pairs, [np.array([1.0, -1.0])] * len(pairs), np.zeros(len(pairs)))
+        if cuts:
+            cover(cuts)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("traces")
     ap.add_argument("--head", required=True)
-    ap.add_argument("--solver", choices=("clingo", "milp"), default="clingo")
+    ap.add_argument("--solver", choices=("clingo", "milp", "lp"), default="clingo")
     ap.add_argument("--seconds", type=float, default=300.0)
     ap.add_argument("--bias")
     ap.add_argument("--json")
@@ -92,8 +170,11 @@ def main() -> int:
                        strategy="usc", penalty=q.penalty, start=prep.best)
         chosen, status = tuple(sel.chosen), "optimal" if sel.optimal else "time limit"
         lower = float("-inf") if sel.lower is None else q.constant + sel.lower
-    else:
+    elif args.solver == "milp":
         chosen, lower, status = solve_milp(q, args.seconds)
+    else:
+        lower, rounds, last = solve_cut_lp(q, args.seconds)
+        chosen, status = None, f"{rounds} rounds, last {last}"
     found = None if chosen is None else q.cost(chosen)
     best = prep.cost if found is None else min(prep.cost, found)
     bound = prep.bound(best, lower)

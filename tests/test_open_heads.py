@@ -1,0 +1,33 @@
+"""benchmarks/open_heads.py's cut LP bound never exceeds the brute-force optimum of random
+selection problems (their cuts and the integer Lagrangian are valid), and is tight on most.
+It needs HiGHS's Python module (`pip install highspy`), which the package does not."""
+
+import contextlib
+import io
+import os
+import sys
+
+import pytest
+from test_learn_reduce import conflicting_problem, optimum, random_problem
+
+pytest.importorskip("highspy")
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
+from open_heads import solve_cut_lp
+
+CASES = [(make, seed, penalty) for make in (random_problem, conflicting_problem)
+         for seed in range(20) for penalty in (1, 3)]
+
+
+@pytest.mark.parametrize("make,seed,penalty", CASES)
+def test_the_cut_lp_bound_holds(make, seed, penalty):
+    p = make(seed, penalty)
+    with contextlib.redirect_stdout(io.StringIO()):
+        bound, *_ = solve_cut_lp(p, 30.0)
+    assert bound <= optimum(p)
+
+
+def test_the_cut_lp_bound_is_mostly_the_optimum():
+    problems = [random_problem(seed, 1) for seed in range(40)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        tight = sum(solve_cut_lp(p, 30.0)[0] == optimum(p) for p in problems)
+    assert tight >= 36
