@@ -99,8 +99,8 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, st
 
     cover([np.append(np.flatnonzero(good[:, i]), r + i) for i in positives])
     scale, best, deadline = 1 << 24, -(1 << 62), time.perf_counter() + seconds
+    h.setOptionValue("time_limit", seconds)  # HiGHS counts it over all runs of `h`
     for round_ in range(1, 10_000):
-        h.setOptionValue("time_limit", max(deadline - time.perf_counter(), 1.0))
         h.run()
         status = h.modelStatusToString(h.getModelStatus())
         solution = h.getSolution()
