@@ -104,13 +104,12 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, st
         h.run()
         status = h.modelStatusToString(h.getModelStatus())
         solution = h.getSolution()
+        # one dual per row: rows are added only between solves
         y = np.floor(np.maximum(np.asarray(solution.row_dual), 0) * scale).astype(np.int64)
-        n = len(y)
-        lengths = [len(i) for i in rows[:n]]
-        a = sparse.csr_matrix((np.concatenate(coefs[:n]).astype(np.int64),
-                               (np.repeat(np.arange(n), lengths), np.concatenate(rows[:n]))),
-                              shape=(n, r + e))
-        lagrangian = int(np.asarray(rhs[:n], np.int64) @ y) + int(
+        a = sparse.csr_matrix((np.concatenate(coefs).astype(np.int64),
+                               (np.repeat(np.arange(len(rows)), [len(i) for i in rows]),
+                                np.concatenate(rows))), shape=(len(rows), r + e))
+        lagrangian = int(np.asarray(rhs, np.int64) @ y) + int(
             np.minimum(cost * scale - a.T @ y, 0).sum())
         best = max(best, -(-lagrangian // scale))  # the optimum is an integer
         v = np.asarray(solution.col_value)
