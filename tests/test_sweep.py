@@ -270,8 +270,10 @@ def test_every_experiment_config_and_its_quick_preset_load(config):
     full, quick = sweeps.load(config), sweeps.load(config, quick=True)
     assert full.name == os.path.splitext(os.path.basename(config))[0]
     assert 0 < len(quick.cells()) <= 8 < len(full.cells())
-    if full.kind == "evaluate" and "medium" not in config:  # medium presets: fewer
-        assert {c.settings["episodes"] for c in full.cells()} == {50}  # as in the paper
+    # as in the paper; medium presets have fewer, ablations more (tighter intervals)
+    if full.kind == "evaluate" and "medium" not in config and not full.figure.startswith(
+            "Ablation"):
+        assert {c.settings["episodes"] for c in full.cells()} == {50}
 
 
 def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkeypatch):

@@ -6,8 +6,14 @@ A labeller maps `Traces` to `Labels`. The generic one serves domains whose actio
 `east` and `exit` share action 1 and `sample(R)` names the rock under the agent.
 
 RockSample decisions (documented here because the learner's examples depend on them):
-* `exit` is executed when action east is taken at x = N-1 (the agent leaves the grid); then
-  `east` counts as *not* taken, so `east` rules describe moves and `exit` rules leaving.
+* `exit` is executed when action east is taken after the episode's last sample (no rock is
+  a target: the agent is on its way out, and the step at x = N-1 leaves the grid); then
+  `east` counts as *not* taken, so `east` rules describe moves towards a rock and `exit`
+  rules leaving. The paper maps `exit` to east and reads its rule as the decision to leave
+  ("the agent decides to exit the grid when at least 25 % of rocks have been sampled
+  and ..."). Counting only the last step as `exit` would make the walk to the exit `east`
+  steps: `east` rules then learn that walk and no move towards a target pays for itself
+  (docs/results.md section 4, the head ablation).
 * The executed grounding of `sample` is the unsampled rock at the agent's cell (dist = 0);
   a sample on an empty cell has no grounding and gives no `sample` example at that step.
 * `target(R)` holds at step t for the rock sampled at the first step t' >= t of the episode
@@ -65,23 +71,12 @@ def rocksample_labels(traces: Traces, signature) -> Labels:
     """The RockSample labeller (see the module docstring for its decisions)."""
     from domains.rocksample import CHECK, EAST, NORTH, SAMPLE, SOUTH, WEST
 
-    size = int(traces.meta["domain_params"]["size"])
     m = dict(signature.entities)["rock"]
     action = traces.steps["action"]
-    x = traces.states["pos"][:, 0]
     here = (traces.features["dist"] == 0) & ~traces.features["sampled"].astype(bool)  # [S, M]
     rock_here = np.where(here.any(1), here.argmax(1), NO_GROUNDING)
     taken = lambda a: np.where(action == a, 0, NOT_TAKEN).astype(np.int32)
-    exiting = (action == EAST) & (x == size - 1)
-    check = action - CHECK
-    executed = {
-        "north": taken(NORTH), "south": taken(SOUTH), "west": taken(WEST),
-        "east": np.where((action == EAST) & ~exiting, 0, NOT_TAKEN).astype(np.int32),
-        "exit": np.where(exiting, 0, NOT_TAKEN).astype(np.int32),
-        "sample": np.where(action == SAMPLE, rock_here, NOT_TAKEN).astype(np.int32),
-        "check": np.where((check >= 0) & (check < m), check, NOT_TAKEN).astype(np.int32),
-    }
-    sampled_rock = executed["sample"]
+    sampled_rock = np.where(action == SAMPLE, rock_here, NOT_TAKEN).astype(np.int32)
     target = np.zeros((traces.num_steps, m), bool)
     for steps in episode_steps(traces):
         nxt = NO_GROUNDING
@@ -90,6 +85,15 @@ def rocksample_labels(traces: Traces, signature) -> Labels:
                 nxt = sampled_rock[s]
             if nxt >= 0:
                 target[s, nxt] = True
+    leaving = (action == EAST) & ~target.any(1)
+    check = action - CHECK
+    executed = {
+        "north": taken(NORTH), "south": taken(SOUTH), "west": taken(WEST),
+        "east": np.where((action == EAST) & ~leaving, 0, NOT_TAKEN).astype(np.int32),
+        "exit": np.where(leaving, 0, NOT_TAKEN).astype(np.int32),
+        "sample": sampled_rock,
+        "check": np.where((check >= 0) & (check < m), check, NOT_TAKEN).astype(np.int32),
+    }
     return Labels(executed, {"target": target})
 
 
