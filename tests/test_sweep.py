@@ -182,6 +182,26 @@ def test_growing_the_grid_keeps_the_finished_cells(tmp_path):
     assert (report.skipped, report.ran) == (12, 4)
 
 
+def test_adding_a_rule_set_keeps_the_finished_cells_and_changing_one_is_refused(tmp_path):
+    out = str(tmp_path / "r.csv")
+    fake = {"runner": lambda c, ctx: fake_metrics(c), "progress": False}
+    (tmp_path / "other.lp").write_text("sample(R) :- guess(R,V), V >= 90, dist(R,D), D <= 0.\n")
+    sweeps.run(sweeps.load(write_config(tmp_path)), out, **fake)
+    added = CONFIG.format(episodes=3).replace(
+        'paper = "rules/rocksample_paper.lp"',
+        'paper = "rules/rocksample_paper.lp"\nother = "other.lp"').replace(
+        '"rules:paper"]', '"rules:paper", "rules:other"]')
+    report = sweeps.run(sweeps.load(write_config(tmp_path, added, name="a.toml")), out, **fake)
+    assert (report.skipped, report.ran) == (12, 6)
+    # the first config again (rule set `other` dropped): every cell is finished
+    report = sweeps.run(sweeps.load(write_config(tmp_path)), out, **fake)
+    assert (report.skipped, report.ran) == (12, 0)
+    changed = added.replace('paper = "rules/rocksample_paper.lp"', 'paper = "other.lp"')
+    with pytest.raises(ValueError, match="another configuration [(]rules paper: ") as error:
+        sweeps.run(sweeps.load(write_config(tmp_path, changed, name="c.toml")), out, **fake)
+    assert "\n" not in str(error.value)
+
+
 def test_cell_ids_are_stable_across_grid_order_and_number_spelling(tmp_path):
     a = sweeps.load(write_config(tmp_path))
     reordered = (CONFIG.format(episodes=3)

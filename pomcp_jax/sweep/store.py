@@ -86,14 +86,24 @@ def check_compatible(path: str, results: Results, sweep: Sweep) -> None:
     if results.header != sweep.columns:
         raise ValueError(f"{path} has other columns than sweep {sweep.name!r} writes "
                          f"(another kind or domain?); use another --out")
-    for row in results.rows:
-        if row["fingerprint"] != sweep.fingerprint:
-            old, new = json.loads(row["fixed"]), json.loads(sweep.fixed_json)
-            diffs = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}"
-                     for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
+    new = json.loads(sweep.fixed_json)
+    for fixed in {row["fixed"] for row in results.rows if row["fingerprint"] != sweep.fingerprint}:
+        diffs = fixed_changes(json.loads(fixed), new)
+        if diffs:
             raise ValueError(f"{path} holds rows of another configuration "
-                             f"({'; '.join(diffs) or 'fingerprint differs'}); "
-                             f"use another --out or remove the file")
+                             f"({'; '.join(diffs)}); use another --out or remove the file")
+
+
+def fixed_changes(old: dict, new: dict) -> list[str]:
+    """The changes from fixed settings `old` to `new` that make their rows incompatible, one
+    'key: old -> new' each. A rule set added or dropped is not one: the rows of the others
+    keep their cells (a cell's id holds its rule set's identity), as growing a grid axis
+    does; a rule set renamed to other rules is."""
+    diffs = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in sorted(set(old) | set(new))
+             if k != "rulesets" and old.get(k) != new.get(k)]
+    before, after = old.get("rulesets", {}), new.get("rulesets", {})
+    return diffs + [f"rules {name}: {before[name]!r} -> {after[name]!r}"
+                    for name in sorted(set(before) & set(after)) if before[name] != after[name]]
 
 
 def format_line(columns: tuple[str, ...], row: dict) -> str:
