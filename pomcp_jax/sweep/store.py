@@ -98,7 +98,7 @@ def fixed_changes(old: dict, new: dict) -> list[str]:
     """The changes from fixed settings `old` to `new` that make their rows incompatible, one
     'key: old -> new' each. A rule set added or dropped is not one: the rows of the others
     keep their cells (a cell's id holds its rule set's identity), as growing a grid axis
-    does; a rule set renamed to other rules is."""
+    does; a named rule set whose rules changed is."""
     diffs = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in sorted(set(old) | set(new))
              if k != "rulesets" and old.get(k) != new.get(k)]
     before, after = old.get("rulesets", {}), new.get("rulesets", {})
