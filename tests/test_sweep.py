@@ -202,6 +202,16 @@ def test_adding_a_rule_set_keeps_the_finished_cells_and_changing_one_is_refused(
     assert "\n" not in str(error.value)
 
 
+def test_a_row_whose_fingerprint_was_altered_is_refused(tmp_path):
+    out = tmp_path / "r.csv"
+    fake = {"runner": lambda c, ctx: fake_metrics(c), "progress": False}
+    sweep = sweeps.load(write_config(tmp_path))
+    sweeps.run(sweep, str(out), **fake)
+    out.write_text(out.read_text().replace(sweep.fingerprint, "0" * 64, 1))
+    with pytest.raises(ValueError, match="another configuration [(]fingerprint differs[)]"):
+        sweeps.run(sweep, str(out), **fake)
+
+
 def test_cell_ids_are_stable_across_grid_order_and_number_spelling(tmp_path):
     a = sweeps.load(write_config(tmp_path))
     reordered = (CONFIG.format(episodes=3)

@@ -88,7 +88,9 @@ def check_compatible(path: str, results: Results, sweep: Sweep) -> None:
                          f"(another kind or domain?); use another --out")
     new = json.loads(sweep.fixed_json)
     for fixed in {row["fixed"] for row in results.rows if row["fingerprint"] != sweep.fingerprint}:
-        diffs = fixed_changes(json.loads(fixed), new)
+        old = json.loads(fixed)
+        # the same settings under another fingerprint: the row's hash or text was altered
+        diffs = fixed_changes(old, new) or (["fingerprint differs"] if old == new else [])
         if diffs:
             raise ValueError(f"{path} holds rows of another configuration "
                              f"({'; '.join(diffs)}); use another --out or remove the file")
