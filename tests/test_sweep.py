@@ -212,6 +212,59 @@ def test_a_row_whose_fingerprint_was_altered_is_refused(tmp_path):
         sweeps.run(sweep, str(out), **fake)
 
 
+LEARNED = CONFIG.replace(
+    'paper = "rules/rocksample_paper.lp"',
+    'paper = "rules/rocksample_paper.lp"\n'
+    'learned = {{ traces = {{ sims = 16, episodes = 2 }}, learn = {{ select = "all" }} }}').replace(
+    '"rules:paper"]', '"rules:paper", "rules:learned"]')
+
+
+def test_a_new_learner_version_runs_the_learned_cells_again_and_keeps_the_others(
+        tmp_path, monkeypatch):
+    out = str(tmp_path / "r.csv")
+    fake = {"runner": lambda c, ctx: fake_metrics(c), "progress": False}
+    config = write_config(tmp_path, LEARNED.format(episodes=3))
+    first = sweeps.run(sweeps.load(config), out, **fake)
+    assert first.ran == 18
+    before = {r["cell"]: r for r in rows_of(out)}
+    learned_ids = {c for c, r in before.items() if r["rules"] == "learned"}
+    assert {r["rules_id"].split(":")[0] for r in before.values() if r["rules"] == "learned"} \
+        == {f"learn@{sweeps.schema.version.LEARNER_VERSION}"}
+    monkeypatch.setattr(sweeps.schema.version, "LEARNER_VERSION",
+                        sweeps.schema.version.LEARNER_VERSION + 1)
+    lines = []
+    report = sweeps.run(sweeps.load(config), out, log=lines.append, **fake)
+    assert (report.skipped, report.ran) == (12, 6)  # legal and paper kept, learned again
+    assert "6 rows of rules learned by an older learner moved to" in lines[0]
+    after = {r["cell"]: r for r in rows_of(out)}
+    assert set(after) == (set(before) - learned_ids) | {c.id for c in sweeps.load(config).cells()}
+    assert not learned_ids & set(after)
+    aside = sweeps.read_results(sweeps.superseded_path(out))
+    assert aside.cells == learned_ids and aside.rows[0] == before[aside.rows[0]["cell"]]
+    assert sweeps.run(sweeps.load(config), out, **fake).ran == 0  # resumes as usual
+
+
+def test_rows_of_the_learner_before_versions_are_set_aside_and_a_learn_sweep_entirely(
+        tmp_path):
+    out = str(tmp_path / "r.csv")
+    fake = {"runner": lambda c, ctx: fake_metrics(c), "progress": False}
+    config = write_config(tmp_path, LEARNED.format(episodes=3))
+    sweeps.run(sweeps.load(config), out, **fake)
+    out_path = Path(out)
+    version = sweeps.schema.version.LEARNER_VERSION
+    out_path.write_text(out_path.read_text().replace(f"learn@{version}:", "learn:"))  # old form
+    assert sweeps.set_aside_superseded(out) == 6 and len(rows_of(out)) == 12
+    learn = write_config(tmp_path, '[sweep]\nname = "rob"\nkind = "learn"\n[domain]\n'
+                         'name = "battery"\n[traces]\nsims = 16\nepisodes = 2\n'
+                         '[grid]\nfraction = [0.5, 1.0]\n', name="l.toml")
+    learn_out = str(tmp_path / "l.csv")
+    sweeps.run(sweeps.load(learn), learn_out, runner=lambda c, ctx: {"examples": 1},
+               progress=False)
+    learn_path = Path(learn_out)
+    learn_path.write_text(learn_path.read_text().replace(f'""learner"":{version},', ""))
+    assert sweeps.set_aside_superseded(learn_out) == 2 and not rows_of(learn_out)
+
+
 def test_cell_ids_are_stable_across_grid_order_and_number_spelling(tmp_path):
     a = sweeps.load(write_config(tmp_path))
     reordered = (CONFIG.format(episodes=3)
@@ -322,6 +375,23 @@ def test_a_trace_file_made_by_another_sweep_beside_it_is_reused(tmp_path, monkey
     assert again == first and other != first and made == ["trace", "trace"]
 
 
+def test_a_learned_rule_file_is_reused_only_by_the_learner_version_that_made_it(
+        tmp_path, monkeypatch):
+    from pomcp_jax.learn import rule_file
+
+    learned = []
+    monkeypatch.setattr(traces, "record", lambda d, c, path, **o: Path(path).write_text("t"))
+    monkeypatch.setattr(rule_file, "learn_rule_file",
+                        lambda t, out, *a, **k: learned.append(Path(out).write_text("x.")))
+    recipe = {"traces": {**sweeps.schema.TRACE_DEFAULTS, "sims": 4, "episodes": 2}, "learn": {}}
+    workdir = str(tmp_path / "a.work")
+    first = sweeps.learned_rules(recipe, "tiger", {}, workdir, 1)
+    assert sweeps.learned_rules(recipe, "tiger", {}, workdir, 1) == first and len(learned) == 1
+    monkeypatch.setattr(sweeps.schema.version, "LEARNER_VERSION",
+                        sweeps.schema.version.LEARNER_VERSION + 1)
+    assert sweeps.learned_rules(recipe, "tiger", {}, workdir, 1) != first and len(learned) == 2
+
+
 def test_fewer_episodes_of_a_recorded_recipe_are_cut_from_its_file_as_played(
         tmp_path, monkeypatch):
     """A recipe recorded for 3 episodes serves the same recipe for 2 without playing: the
@@ -377,13 +447,17 @@ SHIPPED_RESULTS = sorted(
 @pytest.mark.parametrize(("name", "config"), SHIPPED_RESULTS)
 def test_the_shipped_results_files_resume_under_their_configs(name, config):
     """docs/data holds rows written under these configs: the same columns, fingerprint and
-    cell ids, so a rerun skips their cells (ids and fingerprints are the stored data)."""
+    cell ids, so a rerun skips their cells (ids and fingerprints are the stored data), but
+    those of rules learned by an older learner, which a rerun sets aside and runs again."""
     sweep = sweeps.load(config)
     path = f"docs/data/{name}.csv"
     results = sweeps.read_results(path)
-    sweeps.check_compatible(path, results, sweep)
+    stale = {r["cell"] for r in sweeps.superseded(results)}
+    kept = sweeps.Results(results.header, tuple(r for r in results.rows
+                                                 if r["cell"] not in stale))
+    sweeps.check_compatible(path, kept, sweep)
     assert results.header == sweep.columns
-    assert results.cells and results.cells <= {c.id for c in sweep.cells()}
+    assert kept.cells and kept.cells <= {c.id for c in sweep.cells()}
 
 
 def test_learn_tables_become_the_learner_options_of_the_command_line():

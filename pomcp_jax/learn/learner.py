@@ -22,6 +22,7 @@ from pomcp_jax.learn import coverage as C
 from pomcp_jax.learn import exact as X
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
+from pomcp_jax.learn import version
 from pomcp_jax.learn.examples import ExampleSet
 from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
 
@@ -184,7 +185,8 @@ class LearnResult:
 
     def program(self, var: str = "R") -> str:
         """The learned rules as a rule file, each rule with its coverage as a comment."""
-        lines = ["% Rules learned by `pomcp-jax learn` (examples of the paper's section 5.2).",
+        lines = [(f"% Rules learned by `pomcp-jax learn` (learner version "
+                  f"{version.LEARNER_VERSION}; examples of the paper's section 5.2)."),
                  (f"% Examples: {self.examples_raw} raw, {self.examples_merged} merged; "
                  f"non-covered: {100 * self.uncovered_fraction:.1f} % of the weight."), ""]
         for h in self.heads:
@@ -217,7 +219,8 @@ class LearnResult:
         return "\n".join(lines)
 
     def report(self) -> dict:
-        return {"examples_raw": self.examples_raw, "examples_merged": self.examples_merged,
+        return {"learner_version": version.LEARNER_VERSION,
+                "examples_raw": self.examples_raw, "examples_merged": self.examples_merged,
                 "uncovered_fraction": self.uncovered_fraction, "seconds": self.seconds,
                 "info": self.info,
                 "heads": {h.head: {**{k: v for k, v in dataclasses.asdict(h).items()

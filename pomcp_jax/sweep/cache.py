@@ -12,6 +12,7 @@ import os
 
 import domains
 from pomcp_jax import distributed
+from pomcp_jax.learn import version
 from pomcp_jax.sweep.identity import digest
 from pomcp_jax.sweep.schema import RuleSet, Sweep, find_file, learn_options, trace_recipe
 
@@ -92,12 +93,13 @@ def _longer_recording(recipe: dict, workdir: str) -> str | None:
 def learned_rules(recipe: dict, domain: str, options: dict, workdir: str, workers: int,
                   what: str = "rules") -> str:
     """The rule file (what="rules") or the policy network file (what="policy") learned by
-    `recipe` ({traces, learn}) from the same traces and examples, made once and reused."""
+    `recipe` ({traces, learn}) from the same traces and examples, made once and reused (per
+    learner version: a file of an older learner is not)."""
     from pomcp_jax.learn.rule_file import learn_rule_file
 
     traces_recipe = trace_recipe(domain, options, recipe["traces"])
     options = traces_recipe["options"]  # the training domain
-    key = {"domain": domain, "options": options, **recipe}
+    key = {"domain": domain, "options": options, **recipe, "learner": version.LEARNER_VERSION}
     folder, suffix = ("rules", ".lp") if what == "rules" else ("policies", ".npz")
     if what == "policy":  # a network also depends on how it is trained
         from pomcp_jax.neural.train import default_options

@@ -30,6 +30,8 @@ from pomcp_jax.sweep.store import (
     format_line,
     locked,
     read_results,
+    set_aside_superseded,
+    superseded_path,
     workdir_of,
     write_header,
     write_meta,
@@ -108,6 +110,9 @@ def run(sweep: Sweep, out: str, *, runner: CellRunner | None = None, workers: in
     # In a multi-process run (pomcp_jax.distributed) process 0 owns the results file and
     # decides which cells run; every process plays every cell's share of the episodes.
     leader = distributed.is_leader()
+    if leader and (moved := set_aside_superseded(out)):
+        log(f"{out}: {moved} rows of rules learned by an older learner moved to "
+            f"{superseded_path(out)}; their cells run again")
     with locked(out) if leader else contextlib.nullcontext():
         results = read_results(out, repair=True) if leader else Results(header=(), rows=())
         if results.repaired:

@@ -32,6 +32,7 @@ from typing import Any
 import domains
 from pomcp_jax import shipped
 from pomcp_jax.config import DEFAULT_SIMS, PRIOR_FORM_DEFAULTS
+from pomcp_jax.learn import version
 from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
 from pomcp_jax.sweep.identity import canonical, digest, rules_identity
 
@@ -95,8 +96,21 @@ class RuleSet:
 
     @property
     def identity(self) -> str:
-        """What a cell's id depends on: the file's text, or the learning recipe."""
-        return self.sha if self.path else "learn:" + digest(self.recipe)
+        """What a cell's id depends on: the file's text, or the learning recipe and the
+        learner's version (`learn@VERSION:HASH`)."""
+        if self.path:
+            return self.sha
+        return f"learn@{version.LEARNER_VERSION}:" + digest(self.recipe)
+
+
+def learner_version(rules_id: str) -> int | None:
+    """The learner version of a row's `rules_id` (`RuleSet.identity`, a policy's suffix
+    allowed): None for a rule file; 1 for `learn:HASH`, the form before versions."""
+    if rules_id.startswith("learn:"):
+        return 1
+    if rules_id.startswith("learn@"):
+        return int(rules_id[len("learn@"):].partition(":")[0])
+    return None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,8 +158,8 @@ class Sweep:
     def fixed_json(self) -> str:
         """The canonical text of the fixed settings (stored in every row)."""
         rules = {name: r.identity for name, r in sorted(self.rules.items())}
-        learning = ({"traces": self.traces, "learn": self.learn}
-                    if self.kind == "learn" else {})
+        learning = ({"traces": self.traces, "learn": self.learn,
+                     "learner": version.LEARNER_VERSION} if self.kind == "learn" else {})
         return canonical({"kind": self.kind, "domain": self.domain, "axes": sorted(self.axes),
                           **{k: v for k, v in self.fixed.items() if k not in NOT_IDENTITY},
                           "rulesets": rules, **learning})

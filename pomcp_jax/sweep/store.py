@@ -6,7 +6,9 @@ fsync'ed, so a kill loses at most the cell that was running; a partially written
 holds the rows of one configuration only: `check_compatible` refuses, with one line naming
 what differs, a config change that would mix rows measured under other settings into it
 (other episodes, rollout policy, rules file...). Growing the grid (a new particle count, a
-new seed) is not a change of that kind.
+new seed) is not a change of that kind. Rows whose rules were learned by an older learner
+(`pomcp_jax.learn.version`) are moved to `NAME.superseded.csv` when a sweep resumes
+(`set_aside_superseded`): their cells run again, the other rows stay.
 """
 
 from __future__ import annotations
@@ -21,8 +23,9 @@ import os
 from collections.abc import Iterator
 from typing import Any
 
+from pomcp_jax.learn import version
 from pomcp_jax.sweep.identity import canonical
-from pomcp_jax.sweep.schema import Sweep
+from pomcp_jax.sweep.schema import Sweep, learner_version
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,25 +90,74 @@ def check_compatible(path: str, results: Results, sweep: Sweep) -> None:
         raise ValueError(f"{path} has other columns than sweep {sweep.name!r} writes "
                          f"(another kind or domain?); use another --out")
     new = json.loads(sweep.fixed_json)
+    in_use = {row.get("rules_id", "").partition("+policy:")[0] for row in results.rows}
     for fixed in {row["fixed"] for row in results.rows if row["fingerprint"] != sweep.fingerprint}:
         old = json.loads(fixed)
         # the same settings under another fingerprint: the row's hash or text was altered
-        diffs = fixed_changes(old, new) or (["fingerprint differs"] if old == new else [])
+        diffs = (fixed_changes(old, new, in_use)
+                 or (["fingerprint differs"] if old == new else []))
         if diffs:
             raise ValueError(f"{path} holds rows of another configuration "
                              f"({'; '.join(diffs)}); use another --out or remove the file")
 
 
-def fixed_changes(old: dict, new: dict) -> list[str]:
+def fixed_changes(old: dict, new: dict, in_use: set[str] | None = None) -> list[str]:
     """The changes from fixed settings `old` to `new` that make their rows incompatible, one
     'key: old -> new' each. A rule set added or dropped is not one: the rows of the others
     keep their cells (a cell's id holds its rule set's identity), as growing a grid axis
-    does; a named rule set whose rules changed is."""
+    does; a named rule set whose rules changed is, while the file holds rows measured with
+    the old rules (identities `in_use`; None: any)."""
     diffs = [f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in sorted(set(old) | set(new))
              if k != "rulesets" and old.get(k) != new.get(k)]
     before, after = old.get("rulesets", {}), new.get("rulesets", {})
     return diffs + [f"rules {name}: {before[name]!r} -> {after[name]!r}"
-                    for name in sorted(set(before) & set(after)) if before[name] != after[name]]
+                    for name in sorted(set(before) & set(after))
+                    if before[name] != after[name] and (in_use is None or before[name] in in_use)]
+
+
+def row_learner(row: dict) -> int | None:
+    """The learner version a row depends on: a learn sweep's (its fixed settings'; 1 before
+    versions), the one that learned an evaluate row's rules, None for rules from a file or
+    no rules."""
+    fixed = json.loads(row["fixed"])
+    if fixed.get("kind") == "learn":
+        return fixed.get("learner", 1)
+    return learner_version(row.get("rules_id") or "")
+
+
+def superseded(results: Results) -> list[dict]:
+    """The rows of `results` that depend on another learner version than today's."""
+    return [r for r in results.rows if row_learner(r) not in (None, version.LEARNER_VERSION)]
+
+
+def superseded_path(out: str) -> str:
+    return os.path.splitext(out)[0] + ".superseded.csv"
+
+
+def set_aside_superseded(out: str) -> int:
+    """Moves the rows of `out` that depend on another learner version than today's to
+    `superseded_path(out)` (appended: nothing is lost) and returns how many: their cells
+    (ids of the older rules) are not this sweep's, so they run again. The results file is
+    rewritten atomically under its lock."""
+    if not os.path.exists(out):
+        return 0
+    with locked(out):
+        results = read_results(out, repair=True)
+        stale = superseded(results)
+        if not stale:
+            return 0
+        aside = superseded_path(out)
+        if not os.path.exists(aside):
+            write_header(aside, results.header)
+        elif read_results(aside).header != results.header:
+            raise ValueError(f"{aside} has other columns than {out}; move it away first")
+        for row in stale:
+            append_line(aside, format_line(results.header, row))
+        moved = {r["cell"] for r in stale}
+        kept = [r for r in results.rows if r["cell"] not in moved]
+        atomic_write(out, "".join(format_line(results.header, r)
+                                  for r in [dict(zip(results.header, results.header)), *kept]))
+    return len(stale)
 
 
 def format_line(columns: tuple[str, ...], row: dict) -> str:
