@@ -2,14 +2,17 @@
 gets where the learner's budget ends with a gap (docs/results.md 3).
 
     python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp|lp] [--seconds 300]
-        [--bias FILE] [--json OUT]
+        [--then-seconds S [--then kept|support]] [--bias FILE] [--json OUT]
 
 `clingo`: `select.select` (core-guided, `usc`) on every candidate left, warm-started from the
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
 jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1: lost), one
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
 `lp`: a bound only: the same MILP's LP relaxation, strengthened by cuts (`solve_cut_lp`), with
-HiGHS's own Python module (`pip install highspy`: it keeps the basis between rounds).
+HiGHS's own Python module (`pip install highspy`: it keeps the basis between rounds); with
+`--then-seconds S`, clingo then runs for S seconds on the LP's support and every candidate
+the LP's reduced costs do not exclude (which proves the optimum where it exhausts them), or
+with `--then support` on the support alone (better hypotheses, no proof).
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
 bound (the pool holds every candidate left), as `exact.search` reports it.
 """
@@ -59,8 +62,10 @@ def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
     return chosen, lower, res.message
 
 
-def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, str]:
-    """(a proven lower bound on the optimum of problem `q`, rounds, HiGHS's last status): the
+def solve_cut_lp(q, seconds: float, per_positive: int = 3
+                 ) -> tuple[int, int, str, np.ndarray, np.ndarray]:
+    """(a proven lower bound on the optimum of problem `q`, rounds, HiGHS's last status, the
+    last round's x, and per candidate a proven lower bound on every H that holds it): the
     LP relaxation of the MILP above, in rounds. Each round adds the pair rows z_n >= x_r the
     solution violates and, for each positive e, the `per_positive` most violated cover cuts
 
@@ -71,9 +76,12 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, st
     pay each counterexample they all violate a fraction; the cuts charge that counterexample
     in full. The bound is the Lagrangian of each round's duals y >= 0,
     b.y + sum_j min(0, c_j - (A^T y)_j), in integers (y scaled by 2^24, floored), so it holds
-    whatever the solver's tolerance; the best round's is kept. It stops when nothing is
-    violated (the LP optimum over every pair row and cover cut), when HiGHS ends a solve
-    without an optimum, or at `seconds`."""
+    whatever the solver's tolerance; the best round's is kept, and with it each candidate's
+    bound b.y + sum_j min(0, d_j) + max(0, d_r) (d: the reduced costs; an H that holds r
+    pays d_r in full): reduced-cost fixing, the candidates whose bound reaches a known
+    hypothesis's cost are in no cheaper H. It stops when nothing is violated (the LP optimum
+    over every pair row and cover cut), when HiGHS ends a solve without an optimum, or at
+    `seconds`."""
     import highspy
     from scipy import sparse
 
@@ -109,9 +117,11 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, st
         a = sparse.csr_matrix((np.concatenate(coefs).astype(np.int64),
                                (np.repeat(np.arange(len(rows)), [len(i) for i in rows]),
                                 np.concatenate(rows))), shape=(len(rows), r + e))
-        lagrangian = int(np.asarray(rhs, np.int64) @ y) + int(
-            np.minimum(cost * scale - a.T @ y, 0).sum())
-        best = max(best, -(-lagrangian // scale))  # the optimum is an integer
+        reduced = cost * scale - a.T @ y
+        lagrangian = int(np.asarray(rhs, np.int64) @ y) + int(np.minimum(reduced, 0).sum())
+        if -(-lagrangian // scale) > best:  # the optimum is an integer
+            best = -(-lagrangian // scale)
+            members = -(-(lagrangian + np.maximum(reduced[:r], 0)) // scale) + q.constant
         v = np.asarray(solution.col_value)
         x, z = v[:r], v[r:]
         used = np.flatnonzero(x > 1e-9)
@@ -127,7 +137,7 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3) -> tuple[int, int, st
               f"bound {best + q.constant}, {len(pairs)} pair rows and {len(cuts)} cuts added",
               flush=True)
         if (not pairs and not cuts) or status != "Optimal" or time.perf_counter() >= deadline:
-            return best + q.constant, round_, status
+            return best + q.constant, round_, status, x, members
         if pairs:
             add(pairs, [np.array([1.0, -1.0])] * len(pairs), np.zeros(len(pairs)))
         if cuts:
@@ -140,6 +150,12 @@ def main() -> int:
     ap.add_argument("--head", required=True)
     ap.add_argument("--solver", choices=("clingo", "milp", "lp"), default="clingo")
     ap.add_argument("--seconds", type=float, default=300.0)
+    ap.add_argument("--then-seconds", type=float, default=0.0, metavar="SECONDS",
+                    help="lp: then clingo for SECONDS on the candidates the reduced-cost "
+                         "fixing keeps (a proof if it exhausts them) and the LP's support")
+    ap.add_argument("--then", choices=("kept", "support"), default="kept",
+                    help="the pool of --then-seconds: the kept candidates and the LP's "
+                         "support, or the support alone (a search for better hypotheses)")
     ap.add_argument("--bias")
     ap.add_argument("--json")
     args = ap.parse_args()
@@ -172,8 +188,29 @@ def main() -> int:
     elif args.solver == "milp":
         chosen, lower, status = solve_milp(q, args.seconds)
     else:
-        lower, rounds, last = solve_cut_lp(q, args.seconds)
+        lower, rounds, last, x, members = solve_cut_lp(q, args.seconds)
         chosen, status = None, f"{rounds} rounds, last {last}"
+        kept = int((members < prep.cost).sum())
+        print(f"  reduced-cost fixing keeps {kept:,} of {prep.left:,} candidates (cost "
+              f"{prep.cost})", flush=True)
+        if args.then_seconds:  # the LP's support and every candidate the fixing keeps
+            pool = np.flatnonzero((x > 1e-9) | (members < prep.cost))
+            if args.then == "support":
+                pool = np.flatnonzero(x > 1e-9)
+            pool = np.union1d(pool, prep.best)
+            good, bad = q.take(pool).unpacked()
+            sel = S.select(good, bad, q.positive, q.weight, q.length[pool],
+                           time_limit=args.then_seconds, strategy="usc", penalty=q.penalty,
+                           start=tuple(np.flatnonzero(np.isin(pool, prep.best))))
+            chosen = tuple(int(pool[i]) for i in sel.chosen)
+            # proven where clingo exhausted a pool holding every candidate the fixing keeps
+            # at the cost found
+            outside = np.setdiff1d(np.flatnonzero(members < q.cost(chosen)), pool)
+            status += (f"; clingo on {len(pool):,} ({args.then}): "
+                       f"{'optimal' if sel.optimal else 'time limit'} at {q.cost(chosen)}, "
+                       f"{outside.size:,} kept candidates outside")
+            if sel.optimal and not outside.size:
+                lower = q.cost(chosen)
     found = None if chosen is None else q.cost(chosen)
     best = prep.cost if found is None else min(prep.cost, found)
     bound = prep.bound(best, lower)

@@ -7,8 +7,9 @@ import io
 import os
 import sys
 
+import numpy as np
 import pytest
-from test_learn_reduce import conflicting_problem, optimum, random_problem
+from test_learn_reduce import all_costs, conflicting_problem, optimum, random_problem
 
 pytest.importorskip("highspy")
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
@@ -19,11 +20,15 @@ CASES = [(make, seed, penalty) for make in (random_problem, conflicting_problem)
 
 
 @pytest.mark.parametrize("make,seed,penalty", CASES)
-def test_the_cut_lp_bound_holds(make, seed, penalty):
+def test_the_cut_lp_bound_and_its_reduced_cost_bounds_hold(make, seed, penalty):
     p = make(seed, penalty)
     with contextlib.redirect_stdout(io.StringIO()):
-        bound, *_ = solve_cut_lp(p, 30.0)
-    assert bound <= optimum(p)
+        bound, _, _, _, members = solve_cut_lp(p, 30.0)
+    costs = all_costs(p)
+    assert bound <= costs.min()
+    holds = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
+    for r in range(p.size):  # no H holding r costs less than r's bound
+        assert bound <= members[r] <= costs[holds[:, r] == 1].min()
 
 
 def test_the_cut_lp_bound_is_mostly_the_optimum():
