@@ -66,82 +66,58 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3
                  ) -> tuple[int, int, str, np.ndarray, np.ndarray]:
     """(a proven lower bound on the optimum of problem `q`, rounds, HiGHS's last status, the
     last round's x, and per candidate a proven lower bound on every H that holds it): the
-    LP relaxation of the MILP above, in rounds. Each round adds the pair rows z_n >= x_r the
-    solution violates and, for each positive e, the `per_positive` most violated cover cuts
-
-        z_e + z_n + sum of x_r over the rules r deriving e that do not violate n  >= 1,
-
-    valid for every H: H loses e, or covers it with a rule that keeps n, or else each rule of
-    H deriving e violates n. Near-duplicate rules share a positive's cover fractionally and
-    pay each counterexample they all violate a fraction; the cuts charge that counterexample
-    in full. The bound is the Lagrangian of each round's duals y >= 0,
-    b.y + sum_j min(0, c_j - (A^T y)_j), in integers (y scaled by 2^24, floored), so it holds
-    whatever the solver's tolerance; the best round's is kept, and with it each candidate's
-    bound b.y + sum_j min(0, d_j) + max(0, d_r) (d: the reduced costs; an H that holds r
-    pays d_r in full): reduced-cost fixing, the candidates whose bound reaches a known
-    hypothesis's cost are in no cheaper H. It stops when nothing is violated (the LP optimum
+    rounds of `pomcp_jax.learn.cut_lp` (the LP relaxation with pair rows and cover cuts, the
+    integer Lagrangian of each round's duals, reduced-cost fixing), with HiGHS's own module,
+    which keeps the basis between rounds. It stops when nothing is violated (the LP optimum
     over every pair row and cover cut), when HiGHS ends a solve without an optimum, or at
     `seconds`."""
     import highspy
-    from scipy import sparse
+
+    from pomcp_jax.learn import cut_lp
 
     good, bad = q.unpacked()
     r, e = good.shape
-    positives = np.flatnonzero(q.positive)
     cost = np.concatenate([q.length, q.penalty * q.weight]).astype(np.int64)
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.addCols(r + e, cost.astype(np.float64), np.zeros(r + e), np.ones(r + e), 0,
               np.zeros(r + e, np.int32), np.zeros(0, np.int32), np.zeros(0))
-    rows, coefs, rhs = [], [], []  # A v >= b, in HiGHS's row order
+    rows = cut_lp.first_rows(good, q.positive)
+    added = 0  # rows already handed to HiGHS
 
-    def add(index_lists, coef_lists, lower):
-        starts = np.cumsum([0] + [len(i) for i in index_lists[:-1]]).astype(np.int32)
-        index, coef = np.concatenate(index_lists), np.concatenate(coef_lists)
-        h.addRows(len(index_lists), lower, np.full(len(lower), highspy.kHighsInf), len(index),
-                  starts, index.astype(np.int32), coef.astype(np.float64))
-        rows.extend(index_lists), coefs.extend(coef_lists), rhs.extend(lower)
+    def send():  # the rows added to `rows` since the last call, to HiGHS
+        nonlocal added
+        index, coef = rows.index[added:], rows.coef[added:]
+        starts = np.cumsum([0] + [len(i) for i in index[:-1]]).astype(np.int32)
+        h.addRows(len(index), np.asarray(rows.rhs[added:], np.float64),
+                  np.full(len(index), highspy.kHighsInf), int(sum(map(len, index))), starts,
+                  np.concatenate(index).astype(np.int32), np.concatenate(coef))
+        added = len(rows.index)
 
-    def cover(lists):  # sum of the variables >= 1
-        add(lists, [np.ones(len(i)) for i in lists], np.ones(len(lists)))
-
-    cover([np.append(np.flatnonzero(good[:, i]), r + i) for i in positives])
-    scale, best, deadline = 1 << 24, -(1 << 62), time.perf_counter() + seconds
+    send()
+    best, deadline = -(1 << 62), time.perf_counter() + seconds
     h.setOptionValue("time_limit", seconds)  # HiGHS counts it over all runs of `h`
     for round_ in range(1, 10_000):
         h.run()
         status = h.modelStatusToString(h.getModelStatus())
         solution = h.getSolution()
         # one dual per row: rows are added only between solves
-        y = np.floor(np.maximum(np.asarray(solution.row_dual), 0) * scale).astype(np.int64)
-        a = sparse.csr_matrix((np.concatenate(coefs).astype(np.int64),
-                               (np.repeat(np.arange(len(rows)), [len(i) for i in rows]),
-                                np.concatenate(rows))), shape=(len(rows), r + e))
-        reduced = cost * scale - a.T @ y
-        lagrangian = int(np.asarray(rhs, np.int64) @ y) + int(np.minimum(reduced, 0).sum())
-        if -(-lagrangian // scale) > best:  # the optimum is an integer
-            best = -(-lagrangian // scale)
-            members = -(-(lagrangian + np.maximum(reduced[:r], 0)) // scale) + q.constant
+        lag, reduced = cut_lp.lagrangian(rows, cost, solution.row_dual)
+        bound, per_candidate = cut_lp.bounds_of(lag, reduced, r, q.constant)
+        if bound > best:
+            best, members = bound, per_candidate
         v = np.asarray(solution.col_value)
         x, z = v[:r], v[r:]
-        used = np.flatnonzero(x > 1e-9)
-        rule, example = np.nonzero(bad[used] & (z < x[used, None] - 1e-7))
-        pairs = [np.array([r + j, used[i]]) for i, j in zip(rule, example)]
-        derive = good[used][:, positives].T * x[used]  # [Q, used]
-        short = (1 - z[positives] - derive.sum(1))[:, None] + derive @ bad[used] - z
-        short[np.arange(len(positives)), positives] = -1
-        top = np.argsort(-short, axis=1)[:, :per_positive]
-        cuts = [np.concatenate([np.flatnonzero(good[:, i] & ~bad[:, j]), [r + i, r + j]])
-                for k, i in enumerate(positives) for j in top[k] if short[k, j] > 1e-6]
+        pairs, cuts = cut_lp.separate(good, bad, q.positive, x, z, per_positive)
         print(f"  round {round_} ({status}): LP {h.getInfo().objective_function_value + q.constant:.2f}, "
-              f"bound {best + q.constant}, {len(pairs)} pair rows and {len(cuts)} cuts added",
-              flush=True)
+              f"bound {best}, {len(pairs)} pair rows and {len(cuts)} cuts added", flush=True)
         if (not pairs and not cuts) or status != "Optimal" or time.perf_counter() >= deadline:
-            return best + q.constant, round_, status, x, members
+            return best, round_, status, x, members
         if pairs:
-            add(pairs, [np.array([1.0, -1.0])] * len(pairs), np.zeros(len(pairs)))
+            rows.pairs(pairs)
         if cuts:
-            cover(cuts)
+            rows.cover(cuts)
+        send()
 
 
 def main() -> int:
@@ -193,11 +169,11 @@ def main() -> int:
         kept = int((members < prep.cost).sum())
         print(f"  reduced-cost fixing keeps {kept:,} of {prep.left:,} candidates (cost "
               f"{prep.cost})", flush=True)
-        if args.then_seconds:  # the LP's support and every candidate the fixing keeps
-            pool = np.flatnonzero((x > 1e-9) | (members < prep.cost))
-            if args.then == "support":
-                pool = np.flatnonzero(x > 1e-9)
-            pool = np.union1d(pool, prep.best)
+        if args.then_seconds:
+            support = x > 1e-9
+            pool = np.union1d(np.flatnonzero(
+                support if args.then == "support" else support | (members < prep.cost)),
+                prep.best)
             good, bad = q.take(pool).unpacked()
             sel = S.select(good, bad, q.positive, q.weight, q.length[pool],
                            time_limit=args.then_seconds, strategy="usc", penalty=q.penalty,

@@ -1,5 +1,6 @@
 """benchmarks/open_heads.py's cut LP bound never exceeds the brute-force optimum of random
-selection problems (their cuts and the integer Lagrangian are valid), and is tight on most.
+selection problems (their cuts and the integer Lagrangian are valid), and is tight on most;
+its reduced-cost bound of a candidate never exceeds the cheapest hypothesis holding it.
 It needs HiGHS's Python module (`pip install highspy`), which the package does not."""
 
 import contextlib

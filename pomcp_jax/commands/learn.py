@@ -22,7 +22,7 @@ from __future__ import annotations
 import argparse
 
 from pomcp_jax.commands._common import add_rules_arguments, check_output
-from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
+from pomcp_jax.learn.rule_file import PROVE, STRATEGIES, LearnOptions
 
 HELP = ("learn ASP rules (an .lp file) from POMCP traces: ILASP's cost over the whole mode "
         "bias, each head proven optimal or reported with its bound and gap")
@@ -48,6 +48,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="usc", choices=STRATEGIES,
                         help="clingo --opt-strategy for the candidate pools (usc: "
                              "core-guided, it also proves a lower bound when stopped)")
+    parser.add_argument("--prove", default="bounds", choices=PROVE,
+                        help="how heads left open are proven: bounds (the exact reductions' "
+                             "bounds and clingo) or lp: then the cut LP, reduced-cost fixing "
+                             "and clingo on the candidates it keeps, on heads of at most "
+                             "3e6 candidates x examples (seconds more each; proofs on small "
+                             "sets)")
     parser.add_argument("--time-budget", type=float,
                         help="search seconds for all heads together, shared out as heads start "
                              "(default 3, so that the whole command takes under 10 s; none "
@@ -70,7 +76,8 @@ def options_from_args(args: argparse.Namespace) -> LearnOptions:
         select=args.select, quantile=args.quantile, fraction=args.fraction, seed=args.seed,
         bias=args.bias, max_body=args.max_body, time_limit=args.time_limit,
         time_budget=args.time_budget, conflict_limit=args.conflict_limit,
-        strategy=args.strategy, penalty=args.penalty, workers=args.workers)
+        strategy=args.strategy, penalty=args.penalty, workers=args.workers,
+        prove=args.prove)
 
 
 def main(args: argparse.Namespace) -> int:

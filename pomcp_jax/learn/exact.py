@@ -12,7 +12,10 @@ and dominance by the strongest candidates. clingo then solves a *pool* of the be
 rules (quick: a better known hypothesis, and the proof where little is left), then one of
 everything left, each warm-started from the best hypothesis so far. The optimum is proven
 when no candidate is left or clingo exhausts a pool that holds every candidate still
-left: any cheaper H would have to use a candidate outside it.
+left: any cheaper H would have to use a candidate outside it. Where that leaves a gap on a
+small enough problem (`search`'s `cut_lp_cells`), the cut LP follows (`with_cut_lp`): its
+bound holds for every H, and where its reduced costs keep no candidate, or clingo exhausts
+the few they keep, the best hypothesis is proven optimal.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
@@ -20,7 +23,7 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
                        min(f(empty H), min over everything left of its bound)))
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
-optimum when it finished), the rest are the candidates left outside that pool (the larger
+optimum when it finished; the cut LP's where it ran), the rest are the candidates left outside that pool (the larger
 of the two pools' min(...) is kept), the threshold bound is `bounds.threshold_bound` of
 the relaxation and a candidate's bound is the one that kept it (`bounds.cover_bounds`, or
 `bounds.relative_bounds` where they ran). gap = F - bound.
@@ -34,8 +37,15 @@ import time
 import numpy as np
 
 from pomcp_jax.learn import bounds as B
+from pomcp_jax.learn import cut_lp
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
+
+# candidates left x examples up to which a head's search ends with the cut LP (prove="lp").
+# Measured on the issue's trace with --fraction: 2,170 x 305 (target at 30 episodes) 2.6 s,
+# 3,673 x 759 (east at 0.3) 3.7 s; 5-10 M take 20-130 s, and all of east (7,674 x 2,341)
+# 650 s even with warm starts (benchmarks/open_heads.py)
+CUT_LP_CELLS = 3_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -196,18 +206,21 @@ def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: 
 
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
            conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192,
-           conflict_pool: int = 1024) -> Proof:
+           conflict_pool: int = 1024, cut_lp_cells: int = 0) -> Proof:
     """clingo on the `first_pool` best single rules (a third of the time), then on
     everything left (at most `max_pool` candidates: grounding grows with R E; at most
-    `conflict_pool` under a conflict limit), until proven or out of time."""
+    `conflict_pool` under a conflict limit), until proven or out of time. Where that
+    leaves a gap and candidates left x examples is at most `cut_lp_cells` (0: never), the
+    cut LP follows (`with_cut_lp`)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
+    stages: dict = {}  # the cut LP's seconds, where it ran
 
     def finish(bound: int, pool: int) -> Proof:  # with the best hypothesis at that point
         return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
                      bool(bound >= cost), prep.sizes, pool,
-                     {**prep.seconds, "search": time.perf_counter() - t0})
+                     {**prep.seconds, "search": time.perf_counter() - t0, **stages})
 
     if not prep.left:
         return finish(cost, 0)
@@ -237,7 +250,46 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
         if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
             break
+    if cut_lp_cells and prep.left * len(p.weight) <= cut_lp_cells:
+        t1 = time.perf_counter()
+        best, cost, pooled, proven, pool = with_cut_lp(
+            prep, best, cost, pooled, deadline, conflicts, conflict_pool)
+        stages["cut_lp"] = time.perf_counter() - t1
+        if proven:
+            return finish(cost, len(pool))
     return finish(prep.bound(cost, pooled), len(pool))
+
+
+def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
+                deadline: float, conflicts: int | None, conflict_pool: int):
+    """The cut LP (`cut_lp.solve`) on the candidates left: its bound holds for every H of
+    them, and reduced-cost fixing keeps only the candidates whose own bound is below `cost`.
+    None kept: `best` is optimal. Else clingo runs on those and the LP's support (under a
+    conflict limit only if they are at most `conflict_pool`), from `best`: where it
+    exhausts them and every candidate kept at the cost it ends with is among them, that is
+    optimal. Returns (best, cost, pool bound, proven, pool)."""
+    p = prep.p
+    lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
+    pooled = max(pooled, lp.bound)
+    kept = np.flatnonzero(lp.members < cost)
+    if not kept.size:
+        return best, cost, pooled, True, kept
+    pool = np.union1d(np.union1d(kept, lp.support), np.asarray(best, np.int64))
+    if conflicts is not None and len(pool) > conflict_pool:
+        return best, cost, pooled, False, pool
+    left = deadline - time.perf_counter()
+    if conflicts is None and left < 3 * len(pool) / 2500:  # `_second_pool`'s estimate
+        return best, cost, pooled, False, pool
+    good, bad = p.take(pool).unpacked()
+    sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
+                   time_limit=max(left, 0.05), strategy="usc", penalty=p.penalty,
+                   start=tuple(int(i) for i in np.flatnonzero(np.isin(pool, best))),
+                   clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
+    found = tuple(sorted(int(pool[i]) for i in sel.chosen))
+    if p.cost(found) < cost:
+        best, cost = found, p.cost(found)
+    outside = np.setdiff1d(np.flatnonzero(lp.members < cost), pool)
+    return best, cost, pooled, bool(sel.optimal and not outside.size), pool
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",

@@ -26,7 +26,8 @@ from pomcp_jax.learn import version
 from pomcp_jax.learn.examples import ExampleSet
 from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
 
-STAGES = ("space", "coverage", "reduction", "search", "weak")  # wall seconds per head
+# wall seconds per head (cut_lp, where it ran, is part of search)
+STAGES = ("space", "coverage", "reduction", "search", "cut_lp", "weak")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,12 +115,14 @@ def prepare_head(examples: ExampleSet, bias: Bias, signature, head: str, with_va
 
 def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
                 time_limit: float = 10.0, strategy: str = "usc",
-                conflicts: int | None = None) -> HeadResult:
-    """The search of a prepared head (`exact.search`), its rules and their coverage."""
+                conflicts: int | None = None, prove: str = "bounds") -> HeadResult:
+    """The search of a prepared head (`exact.search`; with prove="lp" the cut LP where
+    candidates left x examples is at most `exact.CUT_LP_CELLS`), its rules and coverage."""
     head, with_var, space = job.head, job.with_var, job.space
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
     t0, c0 = time.perf_counter(), time.process_time()
-    proof = X.search(job.prep, time_limit, strategy, conflicts)
+    proof = X.search(job.prep, time_limit, strategy, conflicts,
+                     cut_lp_cells=X.CUT_LP_CELLS if prove == "lp" else 0)
     t1, c1 = time.perf_counter(), time.process_time()
     p = job.prep.source  # every example: the rules' coverage as reported
     rows = [int(np.flatnonzero(p.ids == r)[0]) for r in proof.chosen]
@@ -137,6 +140,7 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
         space_size(bias, head), job.distinct, proof.sizes, proof.cost, proof.bound,
         proof.optimal, proof.pool,
         {**job.seconds, "search": t1 - t0, "search_cpu": c1 - c0,
+         **({"cut_lp": proof.seconds["cut_lp"]} if "cut_lp" in proof.seconds else {}),
          "selection": job.seconds["reduction"] + t1 - t0,
          **{f"proof_{k}": v for k, v in proof.seconds.items()}})
     weak = dict(bias.weak).get(head)
@@ -160,14 +164,14 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
 
 def learn_head(examples: ExampleSet, bias: Bias, signature, head: str, with_var: bool,
                time_limit: float = 10.0, strategy: str = "usc", penalty: int | None = 1,
-               conflicts: int | None = None) -> HeadResult:
+               conflicts: int | None = None, prove: str = "bounds") -> HeadResult:
     """Learns the rules of one head (see the module docstring). `conflicts` caps clingo's
     search per pool (`--solve-limit`): unlike the wall-clock `time_limit`, the result then
     does not depend on the machine's load (for reproducible sweeps)."""
     t0 = time.perf_counter()
     job = prepare_head(examples, bias, signature, head, with_var, penalty)
     left = max(time_limit - (time.perf_counter() - t0), 0.05)
-    return finish_head(examples, bias, signature, job, left, strategy, conflicts)
+    return finish_head(examples, bias, signature, job, left, strategy, conflicts, prove)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,7 +237,8 @@ class LearnResult:
 def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
           strategy: str = "usc", penalty: int | None = 1,
           progress=None, example_seconds: float = 0.0, workers: int = 2,
-          budget: float | None = None, conflicts: int | None = None) -> LearnResult:
+          budget: float | None = None, conflicts: int | None = None,
+          prove: str = "bounds") -> LearnResult:
     """Learns every head of the bias from `examples`; `progress(head_result)` per task.
 
     Two passes: every head is prepared (coverage and the exact reductions), then searched,
@@ -264,7 +269,8 @@ def learn(examples: ExampleSet, bias: Bias, signature, time_limit: float = 10.0,
                     started[0] += 1
                 left = budget - (time.perf_counter() - t1)
                 limit = max(0.1, min(time_limit, left * min(workers, waiting) / waiting))
-            result = finish_head(examples, bias, signature, job, limit, strategy, conflicts)
+            result = finish_head(examples, bias, signature, job, limit, strategy, conflicts,
+                                 prove)
             if progress:
                 with lock:
                     progress(result)

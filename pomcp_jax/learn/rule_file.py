@@ -17,6 +17,7 @@ from pomcp_jax.learn.learner import HeadResult, LearnResult, learn
 from pomcp_jax.learn.space import Bias, load_bias
 
 STRATEGIES = ("bb", "usc")
+PROVE = ("bounds", "lp")  # how heads left open are proven (LearnOptions.prove)
 # Without a conflict limit the search pass gets this many seconds for all heads together,
 # so that a whole `pomcp-jax learn` takes under 10 s.
 DEFAULT_BUDGET = 3.0
@@ -41,6 +42,10 @@ class LearnOptions:
       penalty: ILASP's objective penalty * uncovered + length; 0 is lexicographic
         (coverage first, then length).
       workers: head tasks learned side by side, in threads.
+      prove: "bounds" (the exact reductions' bounds and clingo) or "lp": then, on a head
+        they leave open whose candidates left x examples is at most
+        `exact.CUT_LP_CELLS`, the cut LP (`learn.cut_lp`), reduced-cost fixing and clingo
+        on the candidates it keeps (seconds more per such head; proofs on small sets).
     """
 
     select: str = "above-mean"
@@ -55,6 +60,7 @@ class LearnOptions:
     strategy: str = "usc"
     penalty: int = 1
     workers: int = 2
+    prove: str = "bounds"
 
     @property
     def budget(self) -> float | None:
@@ -134,7 +140,7 @@ def learn_rule_file(traces_path: str, out: str, options: LearnOptions = LearnOpt
     result = learn(data.examples, data.bias, signature, options.time_limit, options.strategy,
                    options.penalty or None, progress, example_seconds=data.seconds,
                    workers=options.workers, budget=options.budget,
-                   conflicts=options.conflict_limit)
+                   conflicts=options.conflict_limit, prove=options.prove)
     text = result.program()
     compile_rules(text, signature)
     directory = os.path.dirname(out)

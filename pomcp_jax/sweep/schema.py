@@ -33,7 +33,7 @@ import domains
 from pomcp_jax import shipped
 from pomcp_jax.config import DEFAULT_SIMS, PRIOR_FORM_DEFAULTS
 from pomcp_jax.learn import version
-from pomcp_jax.learn.rule_file import STRATEGIES, LearnOptions
+from pomcp_jax.learn.rule_file import PROVE, STRATEGIES, LearnOptions
 from pomcp_jax.sweep.identity import canonical, digest, rules_identity
 
 KINDS = ("evaluate", "learn")
@@ -66,7 +66,7 @@ SELECTIONS = ("above_mean", "below_mean", "all")
 # them, e.g. ["--penalty", "0", "--strategy", "bb"].
 EXTRA_LEARN_OPTIONS = {"--quantile": ("quantile", float), "--penalty": ("penalty", int),
                        "--strategy": ("strategy", str), "--time-budget": ("time_budget", float),
-                       "--workers": ("workers", int)}
+                       "--workers": ("workers", int), "--prove": ("prove", str)}
 PLOT_KEYS = ("x", "y", "baseline", "title", "log2", "xlabel", "ylabel")
 BASIC_KNOWLEDGE = ("pure", "legal", "preferred")
 FLOAT_KEYS = ("prior_count", "prior_value", "exploration", "half_efficiency", "fraction")
@@ -270,6 +270,8 @@ def learn_options(learn: dict) -> LearnOptions:
                              f"got {value!r}") from None
     if fields.get("strategy", "usc") not in STRATEGIES:
         raise ValueError(f"learn extra: --strategy must be one of {', '.join(STRATEGIES)}")
+    if fields.get("prove", "bounds") not in PROVE:
+        raise ValueError(f"learn extra: --prove must be one of {', '.join(PROVE)}")
     return LearnOptions(**fields)
 
 
