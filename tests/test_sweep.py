@@ -473,7 +473,8 @@ def test_learn_tables_become_the_learner_options_of_the_command_line():
 
 @pytest.mark.parametrize("extra, message", [
     (["--penalty"], "pairs"), (["--frobnicate", "1"], "unknown option '--frobnicate'"),
-    (["--penalty", "x"], "--penalty takes a int"), (["--strategy", "z"], "--strategy")])
+    (["--penalty", "x"], "--penalty takes a int"), (["--strategy", "z"], "--strategy"),
+    (["--prove", "milp"], "--prove must be one of bounds, lp")])
 def test_a_bad_learn_extra_is_refused_when_the_config_loads(tmp_path, extra, message):
     text = (CONFIG.format(episodes=3).replace("[grid]", f"[learn]\nextra = {extra!r}\n[grid]")
             .replace("'", '"'))

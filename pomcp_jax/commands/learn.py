@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 
 from pomcp_jax.commands._common import add_rules_arguments, check_output
+from pomcp_jax.learn.exact import CUT_LP_CELLS
 from pomcp_jax.learn.rule_file import PROVE, STRATEGIES, LearnOptions
 
 HELP = ("learn ASP rules (an .lp file) from POMCP traces: ILASP's cost over the whole mode "
@@ -52,8 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how heads left open are proven: bounds (the exact reductions' "
                              "bounds and clingo) or lp: then the cut LP, reduced-cost fixing "
                              "and clingo on the candidates it keeps, on heads of at most "
-                             "3e6 candidates x examples (seconds more each; proofs on small "
-                             "sets)")
+                             f"{CUT_LP_CELLS:,} candidates x examples (seconds more each; "
+                             "proofs on small sets)")
     parser.add_argument("--time-budget", type=float,
                         help="search seconds for all heads together, shared out as heads start "
                              "(default 3, so that the whole command takes under 10 s; none "

@@ -23,10 +23,10 @@ Otherwise (time limit) the answer is the best hypothesis found and a proven lowe
                        min(f(empty H), min over everything left of its bound)))
 
 where the pool bound is clingo's (core-guided search, `usc`, raises one as it goes; the
-optimum when it finished; the cut LP's where it ran), the rest are the candidates left outside that pool (the larger
-of the two pools' min(...) is kept), the threshold bound is `bounds.threshold_bound` of
-the relaxation and a candidate's bound is the one that kept it (`bounds.cover_bounds`, or
-`bounds.relative_bounds` where they ran). gap = F - bound.
+optimum when it finished; the cut LP's where it ran), the rest are the candidates left
+outside that pool (the larger of the two pools' min(...) is kept), the threshold bound is
+`bounds.threshold_bound` of the relaxation and a candidate's bound is the one that kept it
+(`bounds.cover_bounds`, or `bounds.relative_bounds` where they ran). gap = F - bound.
 """
 
 from __future__ import annotations
@@ -252,9 +252,10 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
             break
     if cut_lp_cells and prep.left * len(p.weight) <= cut_lp_cells:
         t1 = time.perf_counter()
-        best, cost, pooled, proven, pool = with_cut_lp(
+        best, cost, pooled, proven, lp_pool = with_cut_lp(
             prep, best, cost, pooled, deadline, conflicts, conflict_pool)
         stages["cut_lp"] = time.perf_counter() - t1
+        pool = pool if lp_pool is None else lp_pool
         if proven:
             return finish(cost, len(pool))
     return finish(prep.bound(cost, pooled), len(pool))
@@ -267,19 +268,19 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
     None kept: `best` is optimal. Else clingo runs on those and the LP's support (under a
     conflict limit only if they are at most `conflict_pool`), from `best`: where it
     exhausts them and every candidate kept at the cost it ends with is among them, that is
-    optimal. Returns (best, cost, pool bound, proven, pool)."""
+    optimal. Returns (best, cost, pool bound, proven, the pool clingo was given or None)."""
     p = prep.p
     lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
     pooled = max(pooled, lp.bound)
     kept = np.flatnonzero(lp.members < cost)
     if not kept.size:
-        return best, cost, pooled, True, kept
+        return best, cost, pooled, True, None
     pool = np.union1d(np.union1d(kept, lp.support), np.asarray(best, np.int64))
     if conflicts is not None and len(pool) > conflict_pool:
-        return best, cost, pooled, False, pool
+        return best, cost, pooled, False, None
     left = deadline - time.perf_counter()
     if conflicts is None and left < 3 * len(pool) / 2500:  # `_second_pool`'s estimate
-        return best, cost, pooled, False, pool
+        return best, cost, pooled, False, None
     good, bad = p.take(pool).unpacked()
     sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
                    time_limit=max(left, 0.05), strategy="usc", penalty=p.penalty,
