@@ -2,7 +2,7 @@
 gets where the learner's budget ends with a gap (docs/results.md 3).
 
     python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp|lp] [--seconds 300]
-        [--then-seconds S [--then kept|support]] [--bias FILE] [--json OUT]
+        [--then-seconds S] [--bias FILE] [--json OUT]
 
 `clingo`: `select.select` (core-guided, `usc`) on every candidate left, warm-started from the
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
@@ -11,8 +11,8 @@ row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_
 `lp`: a bound only: the same MILP's LP relaxation, strengthened by cuts (`solve_cut_lp`), with
 HiGHS's own Python module (`pip install highspy`: it keeps the basis between rounds); with
 `--then-seconds S`, clingo then runs for S seconds on the LP's support and every candidate
-the LP's reduced costs do not exclude (which proves the optimum where it exhausts them), or
-with `--then support` on the support alone (better hypotheses, no proof).
+the LP's reduced costs do not exclude, which proves the optimum where it exhausts them (the
+learner's `exact.with_cut_lp`).
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
 bound (the pool holds every candidate left), as `exact.search` reports it.
 """
@@ -62,10 +62,8 @@ def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
     return chosen, lower, res.message
 
 
-def solve_cut_lp(q, seconds: float, per_positive: int = 3
-                 ) -> tuple[int, int, str, np.ndarray, np.ndarray]:
-    """(a proven lower bound on the optimum of problem `q`, rounds, HiGHS's last status, the
-    last round's x, and per candidate a proven lower bound on every H that holds it): the
+def solve_cut_lp(q, seconds: float, per_positive: int = 3):
+    """(`cut_lp.CutLP`, HiGHS's last status) of problem `q`: the
     rounds of `pomcp_jax.learn.cut_lp` (the LP relaxation with pair rows and cover cuts, the
     integer Lagrangian of each round's duals, reduced-cost fixing), with HiGHS's own module,
     which keeps the basis between rounds. It stops when nothing is violated (the LP optimum
@@ -109,10 +107,12 @@ def solve_cut_lp(q, seconds: float, per_positive: int = 3
         v = np.asarray(solution.col_value)
         x, z = v[:r], v[r:]
         pairs, cuts = cut_lp.separate(good, bad, q.positive, x, z, per_positive)
-        print(f"  round {round_} ({status}): LP {h.getInfo().objective_function_value + q.constant:.2f}, "
-              f"bound {best}, {len(pairs)} pair rows and {len(cuts)} cuts added", flush=True)
+        objective = h.getInfo().objective_function_value + q.constant
+        print(f"  round {round_} ({status}): LP {objective:.2f}, bound {best}, {len(pairs)} "
+              f"pair rows and {len(cuts)} cuts added", flush=True)
         if (not pairs and not cuts) or status != "Optimal" or time.perf_counter() >= deadline:
-            return best, round_, status, x, members
+            complete = not pairs and not cuts and status == "Optimal"
+            return cut_lp.CutLP(best, members, np.flatnonzero(x > 1e-9), round_, complete), status
         if pairs:
             rows.pairs(pairs)
         if cuts:
@@ -129,13 +129,11 @@ def main() -> int:
     ap.add_argument("--then-seconds", type=float, default=0.0, metavar="SECONDS",
                     help="lp: then clingo for SECONDS on the candidates the reduced-cost "
                          "fixing keeps (a proof if it exhausts them) and the LP's support")
-    ap.add_argument("--then", choices=("kept", "support"), default="kept",
-                    help="the pool of --then-seconds: the kept candidates and the LP's "
-                         "support, or the support alone (a search for better hypotheses)")
     ap.add_argument("--bias")
     ap.add_argument("--json")
     args = ap.parse_args()
     from pomcp_jax.learn import build_examples, load_bias
+    from pomcp_jax.learn import exact as X
     from pomcp_jax.learn import select as S
     from pomcp_jax.learn.learner import prepare_head
     from pomcp_jax.traces import domain_of, load_traces
@@ -164,29 +162,17 @@ def main() -> int:
     elif args.solver == "milp":
         chosen, lower, status = solve_milp(q, args.seconds)
     else:
-        lower, rounds, last, x, members = solve_cut_lp(q, args.seconds)
-        chosen, status = None, f"{rounds} rounds, last {last}"
-        kept = int((members < prep.cost).sum())
-        print(f"  reduced-cost fixing keeps {kept:,} of {prep.left:,} candidates (cost "
-              f"{prep.cost})", flush=True)
-        if args.then_seconds:
-            support = x > 1e-9
-            pool = np.union1d(np.flatnonzero(
-                support if args.then == "support" else support | (members < prep.cost)),
-                prep.best)
-            good, bad = q.take(pool).unpacked()
-            sel = S.select(good, bad, q.positive, q.weight, q.length[pool],
-                           time_limit=args.then_seconds, strategy="usc", penalty=q.penalty,
-                           start=tuple(np.flatnonzero(np.isin(pool, prep.best))))
-            chosen = tuple(int(pool[i]) for i in sel.chosen)
-            # proven where clingo exhausted a pool holding every candidate the fixing keeps
-            # at the cost found
-            outside = np.setdiff1d(np.flatnonzero(members < q.cost(chosen)), pool)
-            status += (f"; clingo on {len(pool):,} ({args.then}): "
-                       f"{'optimal' if sel.optimal else 'time limit'} at {q.cost(chosen)}, "
-                       f"{outside.size:,} kept candidates outside")
-            if sel.optimal and not outside.size:
-                lower = q.cost(chosen)
+        lp, last = solve_cut_lp(q, args.seconds)
+        lower, chosen, status = lp.bound, None, f"{lp.rounds} rounds, last {last}"
+        print(f"  reduced-cost fixing keeps {int((lp.members < prep.cost).sum()):,} of "
+              f"{prep.left:,} candidates (cost {prep.cost})", flush=True)
+        if args.then_seconds:  # the learner's last step (`exact.with_cut_lp`) on this LP
+            chosen, cost, _, proven, pool = X.with_cut_lp(
+                prep, prep.best, prep.cost, 0, time.perf_counter() + args.then_seconds,
+                None, 0, lp)
+            status += (f"; clingo on {0 if pool is None else len(pool):,} (kept and LP "
+                       f"support): {'proven' if proven else 'not proven'} at {cost}")
+            lower = cost if proven else lower
     found = None if chosen is None else q.cost(chosen)
     best = prep.cost if found is None else min(prep.cost, found)
     bound = prep.bound(best, lower)

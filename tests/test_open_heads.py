@@ -24,16 +24,16 @@ CASES = [(make, seed, penalty) for make in (random_problem, conflicting_problem)
 def test_the_cut_lp_bound_and_its_reduced_cost_bounds_hold(make, seed, penalty):
     p = make(seed, penalty)
     with contextlib.redirect_stdout(io.StringIO()):
-        bound, _, _, _, members = solve_cut_lp(p, 30.0)
+        lp, _ = solve_cut_lp(p, 30.0)
     costs = all_costs(p)
-    assert bound <= costs.min()
+    assert lp.bound <= costs.min()
     holds = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
     for r in range(p.size):  # no H holding r costs less than r's bound
-        assert bound <= members[r] <= costs[holds[:, r] == 1].min()
+        assert lp.bound <= lp.members[r] <= costs[holds[:, r] == 1].min()
 
 
 def test_the_cut_lp_bound_is_mostly_the_optimum():
     problems = [random_problem(seed, 1) for seed in range(40)]
     with contextlib.redirect_stdout(io.StringIO()):
-        tight = sum(solve_cut_lp(p, 30.0)[0] == optimum(p) for p in problems)
+        tight = sum(solve_cut_lp(p, 30.0)[0].bound == optimum(p) for p in problems)
     assert tight >= 36

@@ -262,15 +262,18 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
 
 
 def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
-                deadline: float, conflicts: int | None, conflict_pool: int):
-    """The cut LP (`cut_lp.solve`) on the candidates left: its bound holds for every H of
-    them, and reduced-cost fixing keeps only the candidates whose own bound is below `cost`.
+                deadline: float, conflicts: int | None, conflict_pool: int,
+                lp: cut_lp.CutLP | None = None):
+    """The cut LP (`cut_lp.solve`, or `lp` where given) on the candidates left: its bound
+    holds for every H of them, and reduced-cost fixing keeps only the candidates whose own
+    bound is below `cost`.
     None kept: `best` is optimal. Else clingo runs on those and the LP's support (under a
     conflict limit only if they are at most `conflict_pool`), from `best`: where it
     exhausts them and every candidate kept at the cost it ends with is among them, that is
     optimal. Returns (best, cost, pool bound, proven, the pool clingo was given or None)."""
     p = prep.p
-    lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
+    if lp is None:
+        lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
     pooled = max(pooled, lp.bound)
     kept = np.flatnonzero(lp.members < cost)
     if not kept.size:
