@@ -3,9 +3,8 @@ selection problems: its bound never exceeds the optimum, no candidate's reduced-
 exceeds the cheapest hypothesis holding it, and a search that ends with it proves only
 true optima."""
 
-import numpy as np
 import pytest
-from test_learn_reduce import all_costs, conflicting_problem, optimum, random_problem
+from test_learn_reduce import cheapest_holding, conflicting_problem, optimum, random_problem
 
 from pomcp_jax.learn import cut_lp
 from pomcp_jax.learn import exact as X
@@ -18,11 +17,9 @@ CASES = [(make, seed, penalty) for make in (random_problem, conflicting_problem)
 def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty):
     p = make(seed, penalty)
     lp = cut_lp.solve(p)
-    costs = all_costs(p)
-    assert lp.bound <= costs.min()
-    holds = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
-    for r in range(p.size):  # no H holding r costs less than r's bound
-        assert lp.bound <= lp.members[r] <= costs[holds[:, r] == 1].min()
+    assert lp.bound <= optimum(p)
+    # no H holding r costs less than r's bound
+    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
 
 
 def test_the_bound_is_mostly_the_optimum():

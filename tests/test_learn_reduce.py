@@ -43,6 +43,13 @@ def optimum(p: R.Problem) -> int:
     return int(all_costs(p).min())
 
 
+def cheapest_holding(p: R.Problem) -> np.ndarray:
+    """int64[R]: the cheapest f(H) over the hypotheses H that hold each candidate."""
+    costs = all_costs(p)
+    holds = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
+    return np.array([costs[holds[:, r] == 1].min() for r in range(p.size)])
+
+
 CASES = [(seed, penalty) for seed in range(150) for penalty in (1, 2, 5)]
 
 
@@ -73,13 +80,12 @@ def test_exact_solve_proves_the_brute_force_optimum(seed, penalty):
 @pytest.mark.parametrize("seed", range(150))
 def test_bounds_never_exceed_what_a_hypothesis_costs(seed):
     p = random_problem(seed, 1 + seed % 3)
-    costs = all_costs(p)
-    members = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
+    costs, cheapest = all_costs(p), cheapest_holding(p)
     for lb in (B.simple_bounds(p), B.member_bounds(p), B.cover_bounds(p),
                B.cover_bounds(p, levels=2), B.relative_bounds(p),
                B.relative_bounds(p, int(costs.min()) + 3, block=2)):
         for r in range(p.size):
-            assert lb[r] <= costs[members[:, r] == 1].min()
+            assert lb[r] <= cheapest[r]
     assert B.threshold_bound(p) <= costs[1:].min()
     # a stopped search (one conflict per pool) still reports a bound <= the optimum
     proof = X.solve(p, time_limit=20, conflicts=1, first_pool=2, anchors=0)

@@ -8,9 +8,8 @@ import io
 import os
 import sys
 
-import numpy as np
 import pytest
-from test_learn_reduce import all_costs, conflicting_problem, optimum, random_problem
+from test_learn_reduce import cheapest_holding, conflicting_problem, optimum, random_problem
 
 pytest.importorskip("highspy")
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
@@ -25,11 +24,9 @@ def test_the_cut_lp_bound_and_its_reduced_cost_bounds_hold(make, seed, penalty):
     p = make(seed, penalty)
     with contextlib.redirect_stdout(io.StringIO()):
         lp, _ = solve_cut_lp(p, 30.0)
-    costs = all_costs(p)
-    assert lp.bound <= costs.min()
-    holds = (np.arange(len(costs))[:, None] >> np.arange(p.size)) & 1
-    for r in range(p.size):  # no H holding r costs less than r's bound
-        assert lp.bound <= lp.members[r] <= costs[holds[:, r] == 1].min()
+    assert lp.bound <= optimum(p)
+    # no H holding r costs less than r's bound
+    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
 
 
 def test_the_cut_lp_bound_is_mostly_the_optimum():
