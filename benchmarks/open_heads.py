@@ -2,15 +2,15 @@
 gets where the learner's budget ends with a gap (docs/results.md 3).
 
     python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp|lp] [--seconds 300]
-        [--then-seconds S] [--bias FILE] [--json OUT]
+        [--then-seconds S] [--lp highspy|scipy] [--bias FILE] [--json OUT]
 
 `clingo`: `select.select` (core-guided, `usc`) on every candidate left, warm-started from the
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
 jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1: lost), one
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
-`lp`: a bound only: the same MILP's LP relaxation, strengthened by cuts (`solve_cut_lp`), with
-HiGHS's own Python module (`pip install highspy`: it keeps the basis between rounds); with
-`--then-seconds S`, clingo then runs for S seconds on the LP's support and every candidate
+`lp`: a bound only: the learner's cut LP (`pomcp_jax.learn.cut_lp`: the same MILP's LP
+relaxation strengthened by cover cuts, and reduced-cost fixing), for as many rounds as it
+takes within `--seconds`, one line per round; with `--then-seconds S`, clingo then runs for S seconds on the LP's support and every candidate
 the LP's reduced costs do not exclude, which proves the optimum where it exhausts them (the
 learner's `exact.with_cut_lp`).
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
@@ -62,64 +62,6 @@ def solve_milp(q, seconds: float) -> tuple[tuple[int, ...] | None, float, str]:
     return chosen, lower, res.message
 
 
-def solve_cut_lp(q, seconds: float, per_positive: int = 3):
-    """(`cut_lp.CutLP`, HiGHS's last status) of problem `q`: the
-    rounds of `pomcp_jax.learn.cut_lp` (the LP relaxation with pair rows and cover cuts, the
-    integer Lagrangian of each round's duals, reduced-cost fixing), with HiGHS's own module,
-    which keeps the basis between rounds. It stops when nothing is violated (the LP optimum
-    over every pair row and cover cut), when HiGHS ends a solve without an optimum, or at
-    `seconds`."""
-    import highspy
-
-    from pomcp_jax.learn import cut_lp
-
-    good, bad = q.unpacked()
-    r, e = good.shape
-    cost = np.concatenate([q.length, q.penalty * q.weight]).astype(np.int64)
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.addCols(r + e, cost.astype(np.float64), np.zeros(r + e), np.ones(r + e), 0,
-              np.zeros(r + e, np.int32), np.zeros(0, np.int32), np.zeros(0))
-    rows = cut_lp.first_rows(good, q.positive)
-    added = 0  # rows already handed to HiGHS
-
-    def send():  # the rows added to `rows` since the last call, to HiGHS
-        nonlocal added
-        index, coef = rows.index[added:], rows.coef[added:]
-        starts = np.cumsum([0] + [len(i) for i in index[:-1]]).astype(np.int32)
-        h.addRows(len(index), np.asarray(rows.rhs[added:], np.float64),
-                  np.full(len(index), highspy.kHighsInf), int(sum(map(len, index))), starts,
-                  np.concatenate(index).astype(np.int32), np.concatenate(coef))
-        added = len(rows.index)
-
-    send()
-    best, deadline = -(1 << 62), time.perf_counter() + seconds
-    h.setOptionValue("time_limit", seconds)  # HiGHS counts it over all runs of `h`
-    for round_ in range(1, 10_000):
-        h.run()
-        status = h.modelStatusToString(h.getModelStatus())
-        solution = h.getSolution()
-        # one dual per row: rows are added only between solves
-        lag, reduced = cut_lp.lagrangian(rows, cost, solution.row_dual)
-        bound, per_candidate = cut_lp.bounds_of(lag, reduced, r, q.constant)
-        if bound > best:
-            best, members = bound, per_candidate
-        v = np.asarray(solution.col_value)
-        x, z = v[:r], v[r:]
-        pairs, cuts = cut_lp.separate(good, bad, q.positive, x, z, per_positive)
-        objective = h.getInfo().objective_function_value + q.constant
-        print(f"  round {round_} ({status}): LP {objective:.2f}, bound {best}, {len(pairs)} "
-              f"pair rows and {len(cuts)} cuts added", flush=True)
-        if (not pairs and not cuts) or status != "Optimal" or time.perf_counter() >= deadline:
-            complete = not pairs and not cuts and status == "Optimal"
-            return cut_lp.CutLP(best, members, np.flatnonzero(x > 1e-9), round_, complete), status
-        if pairs:
-            rows.pairs(pairs)
-        if cuts:
-            rows.cover(cuts)
-        send()
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("traces")
@@ -129,10 +71,12 @@ def main() -> int:
     ap.add_argument("--then-seconds", type=float, default=0.0, metavar="SECONDS",
                     help="lp: then clingo for SECONDS on the candidates the reduced-cost "
                          "fixing keeps (a proof if it exhausts them) and the LP's support")
+    ap.add_argument("--lp", choices=("highspy", "scipy"),
+                    help="lp: the LP solver (default: highspy where installed)")
     ap.add_argument("--bias")
     ap.add_argument("--json")
     args = ap.parse_args()
-    from pomcp_jax.learn import build_examples, load_bias
+    from pomcp_jax.learn import build_examples, cut_lp, load_bias
     from pomcp_jax.learn import exact as X
     from pomcp_jax.learn import select as S
     from pomcp_jax.learn.learner import prepare_head
@@ -162,8 +106,13 @@ def main() -> int:
     elif args.solver == "milp":
         chosen, lower, status = solve_milp(q, args.seconds)
     else:
-        lp, last = solve_cut_lp(q, args.seconds)
-        lower, chosen, status = lp.bound, None, f"{lp.rounds} rounds, last {last}"
+        lp = cut_lp.solve(q, max_rounds=10_000, deadline=t1 + args.seconds,
+                          solver=args.lp, log=lambda *row: print(
+                              "  round {} LP {:.2f}, bound {}, {} pair rows and {} cuts "
+                              "added".format(*row), flush=True))
+        lower, chosen = lp.bound, lp.rounded  # its best rounded solution
+        status = (f"{lp.rounds} rounds with {cut_lp.lp_solver(args.lp).name}, "
+                  f"{'complete' if lp.complete else 'stopped'}")
         print(f"  reduced-cost fixing keeps {int((lp.members < prep.cost).sum()):,} of "
               f"{prep.left:,} candidates (cost {prep.cost})", flush=True)
         if args.then_seconds:  # the learner's last step (`exact.with_cut_lp`) on this LP

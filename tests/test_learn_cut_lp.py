@@ -1,30 +1,47 @@
 """The cut LP (`pomcp_jax.learn.cut_lp`) against brute force over all 2^R hypotheses of random
-selection problems: its bound never exceeds the optimum, no candidate's reduced-cost bound
-exceeds the cheapest hypothesis holding it, and a search that ends with it proves only
-true optima."""
+selection problems: every row it separates holds for every hypothesis, its bound (with either
+LP solver) never exceeds the optimum, no candidate's reduced-cost bound exceeds the cheapest
+hypothesis holding it, and a search that ends with it proves only true optima."""
 
+import importlib.util
+
+import numpy as np
 import pytest
 from test_learn_reduce import cheapest_holding, conflicting_problem, optimum, random_problem
 
 from pomcp_jax.learn import cut_lp
 from pomcp_jax.learn import exact as X
+from pomcp_jax.learn import reduce as R
 
 CASES = [(make, seed, penalty) for make in (random_problem, conflicting_problem)
          for seed in range(25) for penalty in (1, 3)]
+SOLVERS = ["scipy", pytest.param("highspy", marks=pytest.mark.skipif(
+    importlib.util.find_spec("highspy") is None, reason="the prove extra is not installed"))]
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("make,seed,penalty", CASES)
-def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty):
+def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver):
     p = make(seed, penalty)
-    lp = cut_lp.solve(p)
+    lp = cut_lp.solve(p, solver=solver)
     assert lp.bound <= optimum(p)
     # no H holding r costs less than r's bound
     assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
 
 
-def test_the_bound_is_mostly_the_optimum():
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_the_bound_is_mostly_the_optimum_and_so_is_the_rounded_solution(solver):
     problems = [random_problem(seed, 1) for seed in range(40)]
-    assert sum(cut_lp.solve(p).bound == optimum(p) for p in problems) >= 36
+    lps = [cut_lp.solve(p, solver=solver) for p in problems]
+    for p, lp in zip(problems, lps):
+        assert lp.rounded_cost == p.cost(lp.rounded) >= optimum(p)
+    assert sum(lp.bound == optimum(p) for p, lp in zip(problems, lps)) >= 36
+    assert sum(lp.rounded_cost == optimum(p) for p, lp in zip(problems, lps)) >= 30
+
+
+def test_a_deadline_gone_by_solves_nothing_and_claims_nothing():
+    lp = cut_lp.solve(random_problem(0, 1), deadline=0.0)
+    assert lp.rounds == 0 and not lp.complete and lp.bound < 0
 
 
 @pytest.mark.parametrize("make,seed,penalty", CASES)
@@ -35,7 +52,7 @@ def test_a_search_stopped_early_and_ended_by_the_cut_lp_proves_only_optima(make,
     prep = X.prepare(p, anchors=0, cover_cells=0, max_relative=0)  # little proven here
     stopped = X.search(prep, conflicts=1, first_pool=1, conflict_pool=0)
     ended = X.search(prep, conflicts=1, first_pool=1, conflict_pool=0,
-                     cut_lp_cells=10 ** 9)
+                     prove_lp=True)
     for proof in (stopped, ended):
         assert proof.bound <= best <= proof.cost
         assert proof.optimal == (proof.cost == proof.bound)
@@ -51,5 +68,66 @@ def test_the_cut_lp_proves_heads_the_stopped_search_leaves_open():
             continue
         opened += 1
         closed += X.search(prep, conflicts=1, first_pool=1, conflict_pool=0,
-                           cut_lp_cells=10 ** 9).optimal
+                           prove_lp=True).optimal
     assert opened >= 10 and closed >= opened // 2
+
+
+def spread_problem(seed: int):
+    """Rules of the kind that defeat the cover cuts with one n: each derives most positives
+    and violates its own few counterexamples."""
+    rng = np.random.default_rng(seed)
+    r, q, n = rng.integers(6, 12), rng.integers(1, 4), rng.integers(4, 10)
+    good = np.concatenate([rng.random((r, q)) < 0.8, np.zeros((r, n), bool)], 1)
+    bad = np.concatenate([np.zeros((r, q), bool), rng.random((r, n)) < 2 / n], 1)
+    positive = np.arange(q + n) < q
+    return R.from_bool(good, bad, positive, rng.integers(1, 4, q + n), rng.integers(1, 4, r), 1)
+
+
+def every_hypothesis(p):
+    """(x, z) float[2^R, R], float[2^R, E]: each subset H as 0/1 vectors, z = the examples
+    it loses."""
+    good, bad = p.unpacked()
+    x = ((np.arange(2 ** p.size)[:, None] >> np.arange(p.size)) & 1).astype(float)
+    derives, violates = (x @ good) > 0, (x @ bad) > 0
+    return x, ((p.positive & ~(derives & ~violates)) | (~p.positive & violates)).astype(float)
+
+
+def spread_solution(p, rng):
+    """A fractional (x, z) of the kind the cuts are for: every rule a little (about 1 over
+    the rules deriving a positive), z at the least the pair rows and cover rows allow."""
+    good, bad = p.unpacked()
+    x = rng.uniform(0.5, 1.0, p.size) / max(int(good.sum(0).max()), 1)
+    z = (bad * x[:, None]).max(0, initial=0.0)
+    lost = np.clip(1 - x @ good, 0, 1)
+    return x, np.where(p.positive, np.maximum(z, lost), z)
+
+
+@pytest.mark.parametrize("make,seed", [(make, seed) for make in (random_problem, spread_problem)
+                                       for seed in range(30)])
+def test_every_separated_row_holds_for_every_hypothesis(make, seed):
+    rng = np.random.default_rng(seed)
+    p = make(seed, 1) if make is random_problem else make(seed)
+    good, bad = p.unpacked()
+    x, z = spread_solution(p, rng)
+    pairs, cuts = cut_lp.separate(good, bad, p.positive, x, z)
+    hx, hz = every_hypothesis(p)
+    v = np.concatenate([hx, hz], 1)  # every H as a point of the LP's columns
+    for row in cuts:
+        assert (v[:, row].sum(1) >= 1).all(), row
+    for zn, xr in pairs:
+        assert (v[:, zn] >= v[:, xr]).all()
+
+
+def test_cuts_with_several_counterexamples_are_found_and_cut_off_the_point():
+    found = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        p = spread_problem(seed)
+        good, bad = p.unpacked()
+        x, z = spread_solution(p, rng)
+        v = np.concatenate([x, z])
+        for row in cut_lp.separate(good, bad, p.positive, x, z)[1]:
+            if len(np.intersect1d(row, p.size + np.flatnonzero(~p.positive))) > 1:
+                found += 1
+                assert v[row].sum() < 1
+    assert found >= 20

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 
 from pomcp_jax.commands._common import add_rules_arguments, check_output
-from pomcp_jax.learn.exact import CUT_LP_CELLS
 from pomcp_jax.learn.rule_file import PROVE, STRATEGIES, LearnOptions
 
 HELP = ("learn ASP rules (an .lp file) from POMCP traces: ILASP's cost over the whole mode "
@@ -52,9 +51,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--prove", default="bounds", choices=PROVE,
                         help="how heads left open are proven: bounds (the exact reductions' "
                              "bounds and clingo) or lp: then the cut LP, reduced-cost fixing "
-                             "and clingo on the candidates it keeps, on heads of at most "
-                             f"{CUT_LP_CELLS:,} candidates x examples (seconds more each; "
-                             "proofs on small sets)")
+                             "and clingo on the candidates it keeps, within each head's "
+                             "--time-limit (minutes per open head on 200 episodes: raise "
+                             "--time-limit and --time-budget; pip install highspy, the prove "
+                             "extra, to keep the LP's basis between rounds)")
     parser.add_argument("--time-budget", type=float,
                         help="search seconds for all heads together, shared out as heads start "
                              "(default 3, so that the whole command takes under 10 s; none "

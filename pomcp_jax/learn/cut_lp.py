@@ -6,21 +6,29 @@ The relaxation of `reduce.Problem` (x_r in [0, 1] per candidate, z_e in [0, 1] p
 
     z_e + sum of x_r over the rules r deriving e            >= 1   (each positive e)
     z_n - x_r                                               >= 0   (r violates n)
-    z_e + z_n + sum of x_r over the r deriving e that keep n >= 1   (a cover cut)
+    z_e + sum of z_n, n in N + sum of x_r over the r deriving e
+                               that violate no example of N >= 1   (a cover cut, N a set)
 
 each valid for every hypothesis H (as 0/1 vectors): H loses e or derives it; a rule of H
-that violates n loses n; H loses e, or covers it with a rule that keeps n, or else every
-rule of H deriving e violates n. Near-duplicate rules share a positive fractionally and pay
-a counterexample they all violate a fraction; the cover cut charges it in full. The rows
-are added in rounds, those the last solution violates (the pair rows, and per positive the
-`per_positive` most violated cuts), until none is (the LP optimum over every such row).
+that violates n loses n; H loses e, or covers it with a rule that violates nothing in N,
+or else every rule of H deriving e violates some n of N, which H then loses. Near-duplicate
+rules share a positive fractionally and pay a counterexample they all violate a fraction;
+the cover cut with N = {n} charges it in full. Rules that each violate their own few
+counterexamples share a positive the same way and pay only a fraction of each; a cover cut
+whose N hits all of them charges the sum. The rows are added in rounds, those the last
+solution violates (the pair rows; per positive the `per_positive` most violated cuts with
+one n, and the cut whose N is picked greedily, each n the one that takes the most x off the
+rules deriving e still in the sum, minus its z_n), until none is. Without the cuts of
+larger N the LP on the issue's trace at --fraction 0.5 stops at 185 for `east` (optimum
+205); with them it is 205, the optimum, in 7 rounds instead of 17.
 
 The bound is the Lagrangian of a round's duals y >= 0, b.y + sum_j min(0, d_j), d = c - A^T y,
 in integers (y scaled by 2^24 and floored), so it holds whatever the solver's tolerance; an
 H that holds r pays d_r in full, so b.y + sum_j min(0, d_j) + max(0, d_r) bounds every H
 holding r: where that reaches a known hypothesis's cost, r is in no cheaper one.
-`benchmarks/open_heads.py` runs the same rounds with HiGHS's own module (it keeps the basis
-between rounds, for long runs); here scipy's `linprog` solves each round from scratch.
+Each round's LP is solved by HiGHS: through its own module where it is installed (the
+`prove` extra; it keeps the basis between rounds), else through scipy's `linprog`, from
+scratch each round.
 """
 
 from __future__ import annotations
@@ -40,13 +48,17 @@ SCALE = 1 << 24  # duals in units of 2^-24: exact integer arithmetic for the bou
 class CutLP:
     """bound: a proven lower bound on f(H) over every H of the problem; members: int64[R],
     one over every H holding each candidate; support: the candidates with x_r > 0 in the
-    last LP; rounds: LPs solved; complete: the last LP violated no pair row or cover cut."""
+    last LP; rounds: LPs solved; complete: the last LP violated no pair row or cover cut;
+    rounded/rounded_cost: the cheapest of the rounds' solutions rounded (the candidates
+    with x_r >= 1/2) and its f: where the LP's optimum is integral, the optimum."""
 
     bound: int
     members: np.ndarray
     support: np.ndarray
     rounds: int
     complete: bool
+    rounded: tuple[int, ...] = ()
+    rounded_cost: int = 1 << 62
 
 
 class Rows:
@@ -67,6 +79,12 @@ class Rows:
     def cover(self, index: list[np.ndarray]) -> None:
         """Rows "the sum of these variables >= 1"."""
         self.add(index, [np.ones(len(i)) for i in index], np.ones(len(index)))
+
+    def drop(self, rows: np.ndarray) -> None:
+        """Removes rows (sorted indices)."""
+        gone = set(rows.tolist())
+        for name in ("index", "coef", "rhs"):
+            setattr(self, name, [v for i, v in enumerate(getattr(self, name)) if i not in gone])
 
     def pairs(self, index: list[np.ndarray]) -> None:
         """Rows z_n - x_r >= 0, each given as [z_n's column, x_r's column]."""
@@ -106,7 +124,8 @@ def bounds_of(lag: int, reduced: np.ndarray, r: int, constant: int) -> tuple[int
 def separate(good: np.ndarray, bad: np.ndarray, positive: np.ndarray, x: np.ndarray,
              z: np.ndarray, per_positive: int = 3) -> tuple[list, list]:
     """The rows the LP solution (x, z) violates: pair rows ([z_n's column, x_r's column])
-    and per positive the `per_positive` most violated cover cuts (their columns)."""
+    and cover cuts (their columns): per positive the `per_positive` most violated with one n,
+    and the greedy one of larger N (module docstring)."""
     r = good.shape[0]
     positives = np.flatnonzero(positive)
     used = np.flatnonzero(x > 1e-9)
@@ -118,39 +137,163 @@ def separate(good: np.ndarray, bad: np.ndarray, positive: np.ndarray, x: np.ndar
     top = np.argsort(-short, axis=1, kind="stable")[:, :per_positive]
     cuts = [np.concatenate([np.flatnonzero(good[:, i] & ~bad[:, j]), [r + i, r + j]])
             for k, i in enumerate(positives) for j in top[k] if short[k, j] > 1e-6]
+    for i in positives:
+        hit = greedy_hitting_set(bad[used[good[used, i]]], x[used[good[used, i]]], z, i)
+        if len(hit) > 1:
+            keep = good[:, i] & ~bad[:, hit].any(1)
+            cuts.append(np.concatenate([np.flatnonzero(keep), [r + i], r + hit]))
     return pairs, cuts
 
 
-def solve(p: Problem, max_rounds: int = 40, per_positive: int = 3,
-          deadline: float | None = None) -> CutLP:
-    """The rounds of the module docstring on problem `p`, at most `max_rounds` LPs (and
-    none started after `deadline`, a `time.perf_counter()` value); the best round's bounds."""
-    from scipy.optimize import linprog
+def greedy_hitting_set(violates: np.ndarray, x: np.ndarray, z: np.ndarray, e: int
+                       ) -> np.ndarray:
+    """The N of positive e's greedy cover cut, where it is violated (else empty): rows
+    `violates` bool[D, E] and `x` float[D] are the rules deriving e in the LP's support.
+    Each step adds the n that lowers z_e + sum of z over N + the x of the rules that violate
+    nothing in N the most, while one lowers it."""
+    left = np.ones(len(x), bool)
+    lhs = z[e] + x.sum()
+    chosen: list[int] = []
+    while left.any():
+        gain = x[left] @ violates[left] - z
+        n = int(np.argmax(gain))
+        if gain[n] <= 1e-9:
+            break
+        chosen.append(n)
+        lhs -= gain[n]
+        left &= ~violates[:, n]
+    return np.array(chosen if lhs < 1 - 1e-6 else [], np.int64)
 
+
+class ScipyLP:
+    """The rounds' LPs with scipy's `linprog` (HiGHS inside; scipy comes with jax): each
+    solved from scratch."""
+
+    name = "scipy"
+
+    def __init__(self, cost: np.ndarray):
+        self.cost = cost.astype(np.float64)
+
+    def solve(self, rows: Rows, seconds: float | None):
+        """(values, row duals) at the optimum of the rows so far, or None (no optimum within
+        `seconds`, or numerical trouble)."""
+        from scipy.optimize import linprog
+
+        res = linprog(self.cost, A_ub=-rows.matrix(), b_ub=-np.asarray(rows.rhs),
+                      bounds=(0, 1), method="highs",
+                      options={} if seconds is None else {"time_limit": seconds})
+        return (res.x, -res.ineqlin.marginals) if res.status == 0 else None
+
+    def drop(self, rows: np.ndarray) -> None:
+        """Forget rows (sorted indices) the next solves do without."""
+
+
+class HighsLP:
+    """The same with HiGHS's own module (`pip install highspy`, the `prove` extra): one
+    model kept between rounds, the new rows added to it, each LP warm-started from the last
+    basis (on the issue's trace a round then takes seconds where scipy takes minutes)."""
+
+    name = "highspy"
+
+    def __init__(self, cost: np.ndarray):
+        import highspy
+
+        self.highspy = highspy
+        self.h = h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        n = len(cost)
+        h.addCols(n, cost.astype(np.float64), np.zeros(n), np.ones(n), 0,
+                  np.zeros(n, np.int32), np.zeros(0, np.int32), np.zeros(0))
+        self.sent = 0  # rows of `rows` already in the model
+
+    def solve(self, rows: Rows, seconds: float | None):
+        h, index = self.h, rows.index[self.sent:]
+        if index:
+            starts = np.cumsum([0] + [len(i) for i in index[:-1]]).astype(np.int32)
+            h.addRows(len(index), np.asarray(rows.rhs[self.sent:], np.float64),
+                      np.full(len(index), self.highspy.kHighsInf),
+                      int(sum(map(len, index))), starts,
+                      np.concatenate(index).astype(np.int32),
+                      np.concatenate(rows.coef[self.sent:]).astype(np.float64))
+            self.sent = len(rows.index)
+        # HiGHS's time limit counts every run of the model
+        h.setOptionValue("time_limit", np.inf if seconds is None
+                         else h.getRunTime() + seconds)
+        h.run()
+        if h.getModelStatus() != self.highspy.HighsModelStatus.kOptimal:
+            return None
+        solution = h.getSolution()
+        return np.asarray(solution.col_value), np.asarray(solution.row_dual)
+
+    def drop(self, rows: np.ndarray) -> None:
+        self.h.deleteRows(len(rows), rows.astype(np.int32))
+        self.sent -= len(rows)
+
+
+def lp_solver(name: str | None = None):
+    """The LP class: "highspy", "scipy", or None: highspy where it is installed."""
+    if name is None:
+        try:
+            import highspy  # noqa: F401
+        except ImportError:
+            return ScipyLP
+        return HighsLP
+    return {"highspy": HighsLP, "scipy": ScipyLP}[name]
+
+
+def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
+          deadline: float | None = None, solver: str | None = None, log=None,
+          idle_rounds: int = 2) -> CutLP:
+    """The rounds of the module docstring on problem `p`, at most `max_rounds` LPs, none
+    running past `deadline` (a `time.perf_counter()` value), with `lp_solver(solver)`;
+    the best round's bounds. `log(round, LP value, bound, pair rows, cuts)` after each.
+    A pair row or cut that has been slack with a zero dual for `idle_rounds` LPs in a row
+    leaves the LP (most pair rows end up so, and they make the LP large); the bound of a
+    round holds with whichever valid rows it had, and separation adds a row back where a
+    later solution violates it."""
     good, bad = p.unpacked()
     r = good.shape[0]
     cost = np.concatenate([p.length, p.penalty * p.weight]).astype(np.int64)
     rows = first_rows(good, p.positive)
+    first = len(rows.rhs)  # the positives' rows always stay
+    idle = np.zeros(0, np.int64)  # per later row: the LPs in a row it was idle
+    lp = lp_solver(solver)(cost)
     best, members, support = -(1 << 62), np.zeros(r, np.int64), np.zeros(0, np.int64)
+    rounded, rounded_cost = (), p.cost(())
+
+    def result(rounds: int, complete: bool) -> CutLP:
+        return CutLP(best, members, support, rounds, complete, rounded, rounded_cost)
+
     for round_ in range(1, max_rounds + 1):
-        a = rows.matrix()
-        res = linprog(cost.astype(np.float64), A_ub=-a, b_ub=-np.asarray(rows.rhs),
-                      bounds=(0, 1), method="highs")
-        if res.status != 0:  # no optimum (numerical trouble): keep the bounds so far
-            return CutLP(best, members, support, round_, False)
-        lag, reduced = lagrangian(rows, cost, -res.ineqlin.marginals)
+        left = None if deadline is None else deadline - time.perf_counter()
+        solved = None if left is not None and left <= 0 else lp.solve(rows, left)
+        if solved is None:  # out of time, or no optimum: keep the bounds so far
+            return result(round_ - 1, False)
+        values, duals = solved
+        lag, reduced = lagrangian(rows, cost, duals)
         bound, per_candidate = bounds_of(lag, reduced, r, p.constant)
         if bound > best:
             best, members = bound, per_candidate
-        x, z = res.x[:r], res.x[r:]
+        x, z = values[:r], values[r:]
         support = np.flatnonzero(x > 1e-9)
+        chosen = tuple(int(i) for i in np.flatnonzero(x >= 0.5))
+        if p.cost(chosen) < rounded_cost:
+            rounded, rounded_cost = chosen, p.cost(chosen)
         pairs, cuts = separate(good, bad, p.positive, x, z, per_positive)
+        if log:
+            log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts))
         if not pairs and not cuts:
-            return CutLP(best, members, support, round_, True)
-        if deadline is not None and time.perf_counter() >= deadline:
-            break
+            return result(round_, True)
+        slack = rows.matrix()[first:] @ values - np.asarray(rows.rhs[first:])
+        idle = np.where((slack > 1e-9) & (np.asarray(duals[first:]) <= 1e-12), idle + 1, 0)
+        gone = np.flatnonzero(idle >= idle_rounds)
+        if gone.size:
+            rows.drop(first + gone)
+            lp.drop(first + gone)
+            idle = np.delete(idle, gone)
+        idle = np.concatenate([idle, np.zeros(len(pairs) + len(cuts), np.int64)])
         if pairs:
             rows.pairs(pairs)
         if cuts:
             rows.cover(cuts)
-    return CutLP(best, members, support, round_, False)
+    return result(max_rounds, False)

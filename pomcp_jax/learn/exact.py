@@ -12,8 +12,8 @@ and dominance by the strongest candidates. clingo then solves a *pool* of the be
 rules (quick: a better known hypothesis, and the proof where little is left), then one of
 everything left, each warm-started from the best hypothesis so far. The optimum is proven
 when no candidate is left or clingo exhausts a pool that holds every candidate still
-left: any cheaper H would have to use a candidate outside it. Where that leaves a gap on a
-small enough problem (`search`'s `cut_lp_cells`), the cut LP follows (`with_cut_lp`): its
+left: any cheaper H would have to use a candidate outside it. Where that leaves a gap and
+`search` is asked to (`prove_lp`), the cut LP follows (`with_cut_lp`), in the time left: its
 bound holds for every H, and where its reduced costs keep no candidate, or clingo exhausts
 the few they keep, the best hypothesis is proven optimal.
 
@@ -40,12 +40,6 @@ from pomcp_jax.learn import bounds as B
 from pomcp_jax.learn import cut_lp
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
-
-# candidates left x examples up to which a head's search ends with the cut LP (prove="lp").
-# Measured on the issue's trace with --fraction: 2,170 x 305 (target at 30 episodes) 2.6 s,
-# 3,673 x 759 (east at 0.3) 3.7 s; 5-10 M take 20-130 s, and all of east (7,674 x 2,341)
-# 650 s even with warm starts (benchmarks/open_heads.py)
-CUT_LP_CELLS = 3_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,12 +200,14 @@ def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: 
 
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
            conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192,
-           conflict_pool: int = 1024, cut_lp_cells: int = 0) -> Proof:
+           conflict_pool: int = 1024, prove_lp: bool = False) -> Proof:
     """clingo on the `first_pool` best single rules (a third of the time), then on
     everything left (at most `max_pool` candidates: grounding grows with R E; at most
     `conflict_pool` under a conflict limit), until proven or out of time. Where that
-    leaves a gap and candidates left x examples is at most `cut_lp_cells` (0: never), the
-    cut LP follows (`with_cut_lp`)."""
+    leaves a gap and `prove_lp`, the cut LP follows (`with_cut_lp`) until the time limit
+    (under a conflict limit: until its rounds end); the first pool then gets a tenth of the
+    time, and the pool of everything left runs only where it is at most `conflict_pool`
+    candidates (the LP's reduced costs leave clingo a smaller one)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
@@ -232,7 +228,8 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
         left = max(deadline - time.perf_counter(), 0.05)
         if len(pool) < min(prep.left, max_pool) and conflicts is None:
-            left = max(left / 3, 0.05)  # keep time for the pool of everything left
+            # keep time for the pool of everything left, or most of it for the cut LP
+            left = max(left / (10 if prove_lp else 3), 0.05)
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
                        strategy=strategy, penalty=p.penalty, start=warm,
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
@@ -248,9 +245,10 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
             outside = int(lb[rest].min()) if rest.any() else cost
             pooled = max(pooled, min(p.constant + sel.lower, outside))
         k = min(prep.left, max_pool)  # then straight to everything left (a global bound)
-        if len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool):
+        if (len(pool) >= k or not _second_pool(k, deadline, conflicts, conflict_pool)
+                or (prove_lp and k > conflict_pool)):  # the LP's fixing gives a smaller pool
             break
-    if cut_lp_cells and prep.left * len(p.weight) <= cut_lp_cells:
+    if prove_lp:
         t1 = time.perf_counter()
         best, cost, pooled, proven, lp_pool = with_cut_lp(
             prep, best, cost, pooled, deadline, conflicts, conflict_pool)
@@ -265,8 +263,9 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
                 deadline: float, conflicts: int | None, conflict_pool: int,
                 lp: cut_lp.CutLP | None = None):
     """The cut LP (`cut_lp.solve`, or `lp` where given) on the candidates left: its bound
-    holds for every H of them, and reduced-cost fixing keeps only the candidates whose own
-    bound is below `cost`.
+    holds for every H of them, its rounded solutions are hypotheses (the best replaces
+    `best` where it is cheaper), and reduced-cost fixing keeps only the candidates whose
+    own bound is below the best cost.
     None kept: `best` is optimal. Else clingo runs on those and the LP's support (under a
     conflict limit only if they are at most `conflict_pool`), from `best`: where it
     exhausts them and every candidate kept at the cost it ends with is among them, that is
@@ -275,6 +274,8 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
     if lp is None:
         lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
     pooled = max(pooled, lp.bound)
+    if lp.rounded_cost < cost:
+        best, cost = tuple(sorted(lp.rounded)), lp.rounded_cost
     kept = np.flatnonzero(lp.members < cost)
     if not kept.size:
         return best, cost, pooled, True, None

@@ -116,13 +116,13 @@ def prepare_head(examples: ExampleSet, bias: Bias, signature, head: str, with_va
 def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
                 time_limit: float = 10.0, strategy: str = "usc",
                 conflicts: int | None = None, prove: str = "bounds") -> HeadResult:
-    """The search of a prepared head (`exact.search`; with prove="lp" the cut LP where
-    candidates left x examples is at most `exact.CUT_LP_CELLS`), its rules and coverage."""
+    """The search of a prepared head (`exact.search`; with prove="lp" then the cut LP), its
+    rules and coverage."""
     head, with_var, space = job.head, job.with_var, job.space
     n = dict(signature.entities)[bias.entity] if bias.entity else 1
     t0, c0 = time.perf_counter(), time.process_time()
     proof = X.search(job.prep, time_limit, strategy, conflicts,
-                     cut_lp_cells=X.CUT_LP_CELLS if prove == "lp" else 0)
+                     prove_lp=prove == "lp")
     t1, c1 = time.perf_counter(), time.process_time()
     p = job.prep.source  # every example: the rules' coverage as reported
     rows = [int(np.flatnonzero(p.ids == r)[0]) for r in proof.chosen]

@@ -42,10 +42,11 @@ class LearnOptions:
       penalty: ILASP's objective penalty * uncovered + length; 0 is lexicographic
         (coverage first, then length).
       workers: head tasks learned side by side, in threads.
-      prove: "bounds" (the exact reductions' bounds and clingo) or "lp": then, on a head
-        they leave open whose candidates left x examples is at most
-        `exact.CUT_LP_CELLS`, the cut LP (`learn.cut_lp`), reduced-cost fixing and clingo
-        on the candidates it keeps (seconds more per such head; proofs on small sets).
+      prove: "bounds" (the exact reductions' bounds and clingo) or "lp": then, on each head
+        they leave open, the cut LP (`learn.cut_lp`), reduced-cost fixing and clingo on
+        the candidates it keeps, within the head's time limit (minutes on the issue's
+        trace: give it a generous time limit and budget; highspy, the `prove` extra,
+        keeps the LP's basis between rounds).
     """
 
     select: str = "above-mean"
