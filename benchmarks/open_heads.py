@@ -8,11 +8,12 @@ gets where the learner's budget ends with a gap (docs/results.md 3).
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
 jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1: lost), one
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
-`lp`: a bound only: the learner's cut LP (`pomcp_jax.learn.cut_lp`: the same MILP's LP
-relaxation strengthened by cover cuts, and reduced-cost fixing), for as many rounds as it
-takes within `--seconds`, one line per round; with `--then-seconds S`, clingo then runs for S seconds on the LP's support and every candidate
-the LP's reduced costs do not exclude, which proves the optimum where it exhausts them (the
-learner's `exact.with_cut_lp`).
+`lp`: the learner's cut LP (`pomcp_jax.learn.cut_lp`: the same MILP's LP relaxation
+strengthened by cover cuts, its rounded solutions, reduced-cost fixing), for as many rounds
+as it takes within `--seconds`, one line per round; with `--then-seconds S`, clingo then
+runs for S seconds on the LP's support and every candidate the LP's reduced costs do not
+exclude, which proves the optimum where it exhausts them (the learner's
+`exact.with_cut_lp`).
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
 bound (the pool holds every candidate left), as `exact.search` reports it.
 """

@@ -19,8 +19,8 @@ whose N hits all of them charges the sum. The rows are added in rounds, those th
 solution violates (the pair rows; per positive the `per_positive` most violated cuts with
 one n, and the cut whose N is picked greedily, each n the one that takes the most x off the
 rules deriving e still in the sum, minus its z_n), until none is. Without the cuts of
-larger N the LP on the issue's trace at --fraction 0.5 stops at 185 for `east` (optimum
-205); with them it is 205, the optimum, in 7 rounds instead of 17.
+larger N the LP of `east` on the issue's trace at --fraction 0.5 is at 185 after 17 rounds
+(and still adding rows; the optimum is 205); with them it is 205 after 7.
 
 The bound is the Lagrangian of a round's duals y >= 0, b.y + sum_j min(0, d_j), d = c - A^T y,
 in integers (y scaled by 2^24 and floored), so it holds whatever the solver's tolerance; an
@@ -138,7 +138,8 @@ def separate(good: np.ndarray, bad: np.ndarray, positive: np.ndarray, x: np.ndar
     cuts = [np.concatenate([np.flatnonzero(good[:, i] & ~bad[:, j]), [r + i, r + j]])
             for k, i in enumerate(positives) for j in top[k] if short[k, j] > 1e-6]
     for i in positives:
-        hit = greedy_hitting_set(bad[used[good[used, i]]], x[used[good[used, i]]], z, i)
+        deriving = used[good[used, i]]
+        hit = greedy_hitting_set(bad[deriving], x[deriving], z, i)
         if len(hit) > 1:
             keep = good[:, i] & ~bad[:, hit].any(1)
             cuts.append(np.concatenate([np.flatnonzero(keep), [r + i], r + hit]))
@@ -185,13 +186,14 @@ class ScipyLP:
         return (res.x, -res.ineqlin.marginals) if res.status == 0 else None
 
     def drop(self, rows: np.ndarray) -> None:
-        """Forget rows (sorted indices) the next solves do without."""
+        """Nothing to do: each solve takes the rows as they are then."""
 
 
 class HighsLP:
     """The same with HiGHS's own module (`pip install highspy`, the `prove` extra): one
     model kept between rounds, the new rows added to it, each LP warm-started from the last
-    basis (on the issue's trace a round then takes seconds where scipy takes minutes)."""
+    basis (`exit` of the issue's trace, its first seven LPs without purging idle rows: 213 s,
+    scipy's 426 s)."""
 
     name = "highspy"
 
