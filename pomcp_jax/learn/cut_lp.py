@@ -106,12 +106,14 @@ def first_rows(good: np.ndarray, positive: np.ndarray) -> Rows:
     return rows
 
 
-def lagrangian(rows: Rows, cost: np.ndarray, duals: np.ndarray) -> tuple[int, np.ndarray]:
-    """(b.y + sum_j min(0, d_j), d) in units of 1/SCALE for the row duals `duals` (floats,
-    clipped at 0 and floored to integers: any y >= 0 gives a valid bound)."""
+def lagrangian(a: sparse.csr_matrix, rhs: np.ndarray, cost: np.ndarray, duals: np.ndarray
+               ) -> tuple[int, np.ndarray]:
+    """(b.y + sum_j min(0, d_j), d) in units of 1/SCALE for the rows A v >= b (`a`, int64,
+    and `rhs`) and their duals `duals` (floats, clipped at 0 and floored to integers: any
+    y >= 0 gives a valid bound)."""
     y = np.floor(np.maximum(np.asarray(duals), 0) * SCALE).astype(np.int64)
-    reduced = cost * SCALE - rows.matrix(np.int64).T @ y
-    return int(np.asarray(rows.rhs, np.int64) @ y) + int(np.minimum(reduced, 0).sum()), reduced
+    reduced = cost * SCALE - a.T @ y
+    return int(rhs.astype(np.int64) @ y) + int(np.minimum(reduced, 0).sum()), reduced
 
 
 def bounds_of(lag: int, reduced: np.ndarray, r: int, constant: int) -> tuple[int, np.ndarray]:
@@ -272,21 +274,22 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
         if solved is None:  # out of time, or no optimum: keep the bounds so far
             return result(round_ - 1, False)
         values, duals = solved
-        lag, reduced = lagrangian(rows, cost, duals)
+        a, rhs = rows.matrix(np.int64), np.asarray(rows.rhs)  # the rows this LP had
+        lag, reduced = lagrangian(a, rhs, cost, duals)
         bound, per_candidate = bounds_of(lag, reduced, r, p.constant)
         if bound > best:
             best, members = bound, per_candidate
         x, z = values[:r], values[r:]
         support = np.flatnonzero(x > 1e-9)
         chosen = tuple(int(i) for i in np.flatnonzero(x >= 0.5))
-        if p.cost(chosen) < rounded_cost:
-            rounded, rounded_cost = chosen, p.cost(chosen)
+        if (chosen_cost := p.cost(chosen)) < rounded_cost:
+            rounded, rounded_cost = chosen, chosen_cost
         pairs, cuts = separate(good, bad, p.positive, x, z, per_positive)
         if log:
             log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts))
         if not pairs and not cuts:
             return result(round_, True)
-        slack = rows.matrix()[first:] @ values - np.asarray(rows.rhs[first:])
+        slack = a[first:] @ values - rhs[first:]
         idle = np.where((slack > 1e-9) & (np.asarray(duals[first:]) <= 1e-12), idle + 1, 0)
         gone = np.flatnonzero(idle >= idle_rounds)
         if gone.size:
