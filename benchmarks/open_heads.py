@@ -108,9 +108,9 @@ def main() -> int:
         chosen, lower, status = solve_milp(q, args.seconds)
     else:
         lp = cut_lp.solve(q, max_rounds=10_000, deadline=t1 + args.seconds,
-                          solver=args.lp, log=lambda *row: print(
+                          solver=args.lp, known=prep.cost, log=lambda *row: print(
                               "  round {} LP {:.2f}, bound {}, {} pair rows and {} cuts "
-                              "added".format(*row), flush=True))
+                              "added, {} candidates free".format(*row), flush=True))
         lower, chosen = lp.bound, lp.rounded  # its best rounded solution
         status = (f"{lp.rounds} rounds with {cut_lp.lp_solver(args.lp).name}, "
                   f"{'complete' if lp.complete else 'stopped'}")

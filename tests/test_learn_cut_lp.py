@@ -21,9 +21,11 @@ SOLVERS = ["scipy", pytest.param("highspy", marks=pytest.mark.skipif(
 
 @pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("make,seed,penalty", CASES)
-def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver):
+@pytest.mark.parametrize("known", [None, 0, 2])
+def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known):
+    """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it)."""
     p = make(seed, penalty)
-    lp = cut_lp.solve(p, solver=solver)
+    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known)
     assert lp.bound <= optimum(p)
     # no H holding r costs less than r's bound
     assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
@@ -131,3 +133,14 @@ def test_cuts_with_several_counterexamples_are_found_and_cut_off_the_point():
                 found += 1
                 assert v[row].sum() < 1
     assert found >= 20
+
+
+def test_the_greedy_hitting_set_ends_where_the_solver_returns_a_z_below_zero():
+    """HiGHS returns values within its tolerance of the bounds: a z_n of -1e-8 on an example
+    that no rule left violates made the greedy choose that n forever once the rules left
+    could not be hit (a round of `exit` at --fraction 0.5 never ended)."""
+    violates = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 0]], bool)  # rule 2: none
+    x = np.full(3, 0.3)
+    z = np.array([0.0, 0.1, -1e-8, 0.0])  # example 3 is the positive e
+    hit = cut_lp.greedy_hitting_set(violates, x, z, e=3)
+    assert hit.tolist() == [0, 1]  # z_e + z_0 + z_1 + x_2 = 0.4 < 1

@@ -25,7 +25,8 @@ larger N the LP of `east` on the issue's trace at --fraction 0.5 is at 185 after
 The bound is the Lagrangian of a round's duals y >= 0, b.y + sum_j min(0, d_j), d = c - A^T y,
 in integers (y scaled by 2^24 and floored), so it holds whatever the solver's tolerance; an
 H that holds r pays d_r in full, so b.y + sum_j min(0, d_j) + max(0, d_r) bounds every H
-holding r: where that reaches a known hypothesis's cost, r is in no cheaper one.
+holding r: where that reaches a known hypothesis's cost, r is in no cheaper one, and the
+later rounds leave it out (fixed at 0).
 Each round's LP is solved by HiGHS: through its own module where it is installed (the
 `prove` extra; it keeps the basis between rounds), else through scipy's `linprog`, from
 scratch each round.
@@ -48,7 +49,8 @@ SCALE = 1 << 24  # duals in units of 2^-24: exact integer arithmetic for the bou
 class CutLP:
     """bound: a proven lower bound on f(H) over every H of the problem; members: int64[R],
     one over every H holding each candidate; support: the candidates with x_r > 0 in the
-    last LP; rounds: LPs solved; complete: the last LP violated no pair row or cover cut;
+    last LP; rounds: LPs solved; complete: the last LP violated no pair row or cover cut,
+    or its bound reached the cheapest hypothesis known (which is then optimal);
     rounded/rounded_cost: the cheapest of the rounds' solutions rounded (the candidates
     with x_r >= 1/2) and its f: where the LP's optimum is integral, the optimum."""
 
@@ -106,14 +108,18 @@ def first_rows(good: np.ndarray, positive: np.ndarray) -> Rows:
     return rows
 
 
-def lagrangian(a: sparse.csr_matrix, rhs: np.ndarray, cost: np.ndarray, duals: np.ndarray
-               ) -> tuple[int, np.ndarray]:
+def lagrangian(a: sparse.csr_matrix, rhs: np.ndarray, cost: np.ndarray, duals: np.ndarray,
+               free: np.ndarray | None = None) -> tuple[int, np.ndarray]:
     """(b.y + sum_j min(0, d_j), d) in units of 1/SCALE for the rows A v >= b (`a`, int64,
     and `rhs`) and their duals `duals` (floats, clipped at 0 and floored to integers: any
-    y >= 0 gives a valid bound)."""
+    y >= 0 gives a valid bound); the sum over the columns `free` (bool, all by default):
+    the others are fixed at 0."""
     y = np.floor(np.maximum(np.asarray(duals), 0) * SCALE).astype(np.int64)
     reduced = cost * SCALE - a.T @ y
-    return int(rhs.astype(np.int64) @ y) + int(np.minimum(reduced, 0).sum()), reduced
+    negative = np.minimum(reduced, 0)
+    if free is not None:
+        negative = negative[free]
+    return int(rhs.astype(np.int64) @ y) + int(negative.sum()), reduced
 
 
 def bounds_of(lag: int, reduced: np.ndarray, r: int, constant: int) -> tuple[int, np.ndarray]:
@@ -158,7 +164,10 @@ def greedy_hitting_set(violates: np.ndarray, x: np.ndarray, z: np.ndarray, e: in
     lhs = z[e] + x.sum()
     chosen: list[int] = []
     while left.any():
-        gain = x[left] @ violates[left] - z
+        # only an n that hits a rule left: one that hits none gains -z_n, which is positive
+        # where the solver's z_n is a little below 0 (within its tolerance), and would be
+        # chosen forever
+        gain = np.where(violates[left].any(0), x[left] @ violates[left] - z, -np.inf)
         n = int(np.argmax(gain))
         if gain[n] <= 1e-9:
             break
@@ -176,6 +185,7 @@ class ScipyLP:
 
     def __init__(self, cost: np.ndarray):
         self.cost = cost.astype(np.float64)
+        self.upper = np.ones(len(cost))
 
     def solve(self, rows: Rows, seconds: float | None):
         """(values, row duals) at the optimum of the rows so far, or None (no optimum within
@@ -183,12 +193,17 @@ class ScipyLP:
         from scipy.optimize import linprog
 
         res = linprog(self.cost, A_ub=-rows.matrix(), b_ub=-np.asarray(rows.rhs),
-                      bounds=(0, 1), method="highs",
+                      bounds=np.stack([np.zeros_like(self.upper), self.upper], 1),
+                      method="highs",
                       options={} if seconds is None else {"time_limit": seconds})
         return (res.x, -res.ineqlin.marginals) if res.status == 0 else None
 
     def drop(self, rows: np.ndarray) -> None:
         """Nothing to do: each solve takes the rows as they are then."""
+
+    def fix(self, columns: np.ndarray) -> None:
+        """Fixes these columns at 0."""
+        self.upper[columns] = 0
 
 
 class HighsLP:
@@ -233,6 +248,10 @@ class HighsLP:
         self.h.deleteRows(len(rows), rows.astype(np.int32))
         self.sent -= len(rows)
 
+    def fix(self, columns: np.ndarray) -> None:
+        zeros = np.zeros(len(columns))
+        self.h.changeColsBounds(len(columns), columns.astype(np.int32), zeros, zeros)
+
 
 def lp_solver(name: str | None = None):
     """The LP class: "highspy", "scipy", or None: highspy where it is installed."""
@@ -247,14 +266,20 @@ def lp_solver(name: str | None = None):
 
 def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
           deadline: float | None = None, solver: str | None = None, log=None,
-          idle_rounds: int = 2) -> CutLP:
+          idle_rounds: int = 2, known: int | None = None) -> CutLP:
     """The rounds of the module docstring on problem `p`, at most `max_rounds` LPs, none
     running past `deadline` (a `time.perf_counter()` value), with `lp_solver(solver)`;
-    the best round's bounds. `log(round, LP value, bound, pair rows, cuts)` after each.
+    the best round's bounds. `log(round, LP value, bound, pair rows, cuts, candidates
+    free)` after each.
     A pair row or cut that has been slack with a zero dual for `idle_rounds` LPs in a row
     leaves the LP (most pair rows end up so, and they make the LP large); the bound of a
     round holds with whichever valid rows it had, and separation adds a row back where a
-    later solution violates it."""
+    later solution violates it.
+    Reduced-cost fixing runs in the rounds: a candidate whose bound reaches the cheapest
+    hypothesis known (`known`, f of the empty H, the rounded solutions) is fixed at 0, and
+    the later rounds solve the problem without it (their cuts leave it out, which makes
+    them stronger). Every H holding a fixed candidate costs at least that hypothesis, so
+    min(its cost, a later bound) bounds every H: `bound` and `members` are clipped so."""
     good, bad = p.unpacked()
     r = good.shape[0]
     cost = np.concatenate([p.length, p.penalty * p.weight]).astype(np.int64)
@@ -262,11 +287,17 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     first = len(rows.rhs)  # the positives' rows always stay
     idle = np.zeros(0, np.int64)  # per later row: the LPs in a row it was idle
     lp = lp_solver(solver)(cost)
-    best, members, support = -(1 << 62), np.zeros(r, np.int64), np.zeros(0, np.int64)
+    best, members, support = -(1 << 62), np.full(r, 1 << 62, np.int64), np.zeros(0, np.int64)
     rounded, rounded_cost = (), p.cost(())
+    free = np.ones(r + len(p.weight), bool)  # the columns not fixed at 0
+
+    def incumbent() -> int:
+        return rounded_cost if known is None else min(known, rounded_cost)
 
     def result(rounds: int, complete: bool) -> CutLP:
-        return CutLP(best, members, support, rounds, complete, rounded, rounded_cost)
+        top = incumbent()
+        return CutLP(min(best, top), np.minimum(members, top), support, rounds, complete,
+                     rounded, rounded_cost)
 
     for round_ in range(1, max_rounds + 1):
         left = None if deadline is None else deadline - time.perf_counter()
@@ -275,18 +306,26 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
             return result(round_ - 1, False)
         values, duals = solved
         a, rhs = rows.matrix(np.int64), np.asarray(rows.rhs)  # the rows this LP had
-        lag, reduced = lagrangian(a, rhs, cost, duals)
+        lag, reduced = lagrangian(a, rhs, cost, duals, free)
         bound, per_candidate = bounds_of(lag, reduced, r, p.constant)
-        if bound > best:
-            best, members = bound, per_candidate
         x, z = values[:r], values[r:]
         support = np.flatnonzero(x > 1e-9)
         chosen = tuple(int(i) for i in np.flatnonzero(x >= 0.5))
         if (chosen_cost := p.cost(chosen)) < rounded_cost:
             rounded, rounded_cost = chosen, chosen_cost
-        pairs, cuts = separate(good, bad, p.positive, x, z, per_positive)
+        if bound > best:
+            best = bound
+            members[free[:r]] = per_candidate[free[:r]]
+        fixed = np.flatnonzero(free[:r] & (members >= incumbent()))
+        if fixed.size:
+            free[fixed] = False
+            lp.fix(fixed)
+        if best >= incumbent():
+            return result(round_, True)
+        pairs, cuts = separate(good & free[:r, None], bad, p.positive, x, z, per_positive)
         if log:
-            log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts))
+            log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts),
+                int(free[:r].sum()))
         if not pairs and not cuts:
             return result(round_, True)
         slack = a[first:] @ values - rhs[first:]

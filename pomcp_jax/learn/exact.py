@@ -272,7 +272,7 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
     optimal. Returns (best, cost, pool bound, proven, the pool clingo was given or None)."""
     p = prep.p
     if lp is None:
-        lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline)
+        lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline, known=cost)
     pooled = max(pooled, lp.bound)
     if lp.rounded_cost < cost:
         best, cost = tuple(sorted(lp.rounded)), lp.rounded_cost
