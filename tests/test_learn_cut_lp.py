@@ -42,8 +42,10 @@ def test_the_bound_is_mostly_the_optimum_and_so_is_the_rounded_solution(solver):
 
 
 def test_a_deadline_gone_by_solves_nothing_and_claims_nothing():
-    lp = cut_lp.solve(random_problem(0, 1), deadline=0.0)
+    p = random_problem(0, 1)
+    lp = cut_lp.solve(p, deadline=0.0)
     assert lp.rounds == 0 and not lp.complete and lp.bound < 0
+    assert (lp.members <= cheapest_holding(p)).all()
 
 
 @pytest.mark.parametrize("make,seed,penalty", CASES)

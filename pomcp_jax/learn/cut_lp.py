@@ -287,7 +287,7 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     first = len(rows.rhs)  # the positives' rows always stay
     idle = np.zeros(0, np.int64)  # per later row: the LPs in a row it was idle
     lp = lp_solver(solver)(cost)
-    best, members, support = -(1 << 62), np.full(r, 1 << 62, np.int64), np.zeros(0, np.int64)
+    best, members, support = -(1 << 62), np.zeros(r, np.int64), np.zeros(0, np.int64)
     rounded, rounded_cost = (), p.cost(())
     free = np.ones(r + len(p.weight), bool)  # the columns not fixed at 0
 
@@ -320,9 +320,9 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
         if fixed.size:
             free[fixed] = False
             lp.fix(fixed)
-        if best >= incumbent():
-            return result(round_, True)
-        pairs, cuts = separate(good & free[:r, None], bad, p.positive, x, z, per_positive)
+        proven = best >= incumbent()  # that hypothesis is optimal: nothing left to cut
+        pairs, cuts = ([], []) if proven else separate(good & free[:r, None], bad,
+                                                       p.positive, x, z, per_positive)
         if log:
             log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts),
                 int(free[:r].sum()))
