@@ -167,7 +167,8 @@ def greedy_hitting_set(violates: np.ndarray, x: np.ndarray, z: np.ndarray, e: in
         # only an n that hits a rule left: one that hits none gains -z_n, which is positive
         # where the solver's z_n is a little below 0 (within its tolerance), and would be
         # chosen forever
-        gain = np.where(violates[left].any(0), x[left] @ violates[left] - z, -np.inf)
+        rest = violates[left]
+        gain = np.where(rest.any(0), x[left] @ rest - z, -np.inf)
         n = int(np.argmax(gain))
         if gain[n] <= 1e-9:
             break
@@ -290,6 +291,8 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     best, members, support = -(1 << 62), np.zeros(r, np.int64), np.zeros(0, np.int64)
     rounded, rounded_cost = (), p.cost(())
     free = np.ones(r + len(p.weight), bool)  # the columns not fixed at 0
+    free_rules = free[:r]  # a view: only candidates are ever fixed
+    live = good  # good of the candidates not fixed (the cuts leave the others out)
 
     def incumbent() -> int:
         return rounded_cost if known is None else min(known, rounded_cost)
@@ -315,17 +318,18 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
             rounded, rounded_cost = chosen, chosen_cost
         if bound > best:
             best = bound
-            members[free[:r]] = per_candidate[free[:r]]
-        fixed = np.flatnonzero(free[:r] & (members >= incumbent()))
+            members[free_rules] = per_candidate[free_rules]
+        fixed = np.flatnonzero(free_rules & (members >= incumbent()))
         if fixed.size:
             free[fixed] = False
             lp.fix(fixed)
+            live = good & free_rules[:, None]
         proven = best >= incumbent()  # that hypothesis is optimal: nothing left to cut
-        pairs, cuts = ([], []) if proven else separate(good & free[:r, None], bad,
-                                                       p.positive, x, z, per_positive)
+        pairs, cuts = ([], []) if proven else separate(live, bad, p.positive, x, z,
+                                                       per_positive)
         if log:
             log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts),
-                int(free[:r].sum()))
+                int(free_rules.sum()))
         if not pairs and not cuts:
             return result(round_, True)
         slack = a[first:] @ values - rhs[first:]
