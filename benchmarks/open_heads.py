@@ -10,10 +10,11 @@ jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
 `lp`: the learner's cut LP (`pomcp_jax.learn.cut_lp`: the same MILP's LP relaxation
 strengthened by cover cuts, its rounded solutions, reduced-cost fixing), for as many rounds
-as it takes within `--seconds`, one line per round; with `--then-seconds S`, clingo then
-runs for S seconds on the LP's support and every candidate the LP's reduced costs do not
-exclude, which proves the optimum where it exhausts them (the learner's
-`exact.with_cut_lp`).
+as it takes within `--seconds`, one line per round; with `--then-seconds S`, the learner's
+last step (`exact.with_cut_lp`) then runs for S seconds on the candidates the LP's reduced
+costs do not exclude: HiGHS's branch and bound on the LP's rows where highspy is the LP
+solver (`pomcp_jax.learn.mip`), else clingo on those and the LP's support; either proves
+the optimum where it ends.
 Either way the whole-space bound is `exact.Prepared.bound` with the solver's as the pool
 bound (the pool holds every candidate left), as `exact.search` reports it.
 """
@@ -70,8 +71,8 @@ def main() -> int:
     ap.add_argument("--solver", choices=("clingo", "milp", "lp"), default="clingo")
     ap.add_argument("--seconds", type=float, default=300.0)
     ap.add_argument("--then-seconds", type=float, default=0.0, metavar="SECONDS",
-                    help="lp: then clingo for SECONDS on the candidates the reduced-cost "
-                         "fixing keeps (a proof if it exhausts them) and the LP's support")
+                    help="lp: then the learner's last step for SECONDS on the candidates "
+                         "the reduced-cost fixing keeps (the MIP with highspy, else clingo)")
     ap.add_argument("--lp", choices=("highspy", "scipy"),
                     help="lp: the LP solver (default: highspy where installed)")
     ap.add_argument("--bias")
@@ -117,12 +118,15 @@ def main() -> int:
         print(f"  reduced-cost fixing keeps {int((lp.members < prep.cost).sum()):,} of "
               f"{prep.left:,} candidates (cost {prep.cost})", flush=True)
         if args.then_seconds:  # the learner's last step (`exact.with_cut_lp`) on this LP
-            chosen, cost, _, proven, pool = X.with_cut_lp(
-                prep, prep.best, prep.cost, 0, time.perf_counter() + args.then_seconds,
-                None, 0, lp)
-            status += (f"; clingo on {0 if pool is None else len(pool):,} (kept and LP "
-                       f"support): {'proven' if proven else 'not proven'} at {cost}")
-            lower = cost if proven else lower
+            end = X.with_cut_lp(prep, prep.best, prep.cost, 0,
+                                time.perf_counter() + args.then_seconds, None, 0, lp,
+                                solver=args.lp)
+            chosen, cost = end.best, end.cost
+            step = "MIP" if cut_lp.lp_solver(args.lp) is cut_lp.HighsLP else "clingo"
+            status += (f"; {step} on {0 if end.pool is None else len(end.pool):,} "
+                       f"candidates: {'proven (' + end.proof + ')' if end.proof else 'not proven'}"
+                       f" at {cost}")
+            lower = cost if end.proof else max(lower, end.pooled)
     found = None if chosen is None else q.cost(chosen)
     best = prep.cost if found is None else min(prep.cost, found)
     bound = prep.bound(best, lower)

@@ -99,7 +99,7 @@ def main(args: argparse.Namespace) -> int:
             print(f"wrote {len(paths)} ILASP tasks to {args.export_ilasp}")
 
     def progress(h) -> None:
-        state = "optimal" if h.optimal else f"bound {h.bound} gap {h.gap}"
+        state = f"optimal ({h.proof})" if h.optimal else f"bound {h.bound} gap {h.gap}"
         print(f"  {h.head:<9} |S_M| {h.space:>7}  distinct {h.distinct:>6}  left "
               f"{h.sizes.get('left', 0):>6}  rules {len(h.rules)}  not covered "
               f"{h.uncovered}/{h.total}  cost {h.cost} {state}  "

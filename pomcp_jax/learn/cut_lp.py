@@ -52,7 +52,8 @@ class CutLP:
     last LP; rounds: LPs solved; complete: the last LP violated no pair row or cover cut,
     or its bound reached the cheapest hypothesis known (which is then optimal);
     rounded/rounded_cost: the cheapest of the rounds' solutions rounded (the candidates
-    with x_r >= 1/2) and its f: where the LP's optimum is integral, the optimum."""
+    with x_r >= 1/2) and its f: where the LP's optimum is integral, the optimum; rows: the
+    rows at the end (each valid for every H: `mip` goes on from them)."""
 
     bound: int
     members: np.ndarray
@@ -61,6 +62,7 @@ class CutLP:
     complete: bool
     rounded: tuple[int, ...] = ()
     rounded_cost: int = 1 << 62
+    rows: Rows | None = None
 
 
 class Rows:
@@ -227,15 +229,8 @@ class HighsLP:
         self.sent = 0  # rows of `rows` already in the model
 
     def solve(self, rows: Rows, seconds: float | None):
-        h, index = self.h, rows.index[self.sent:]
-        if index:
-            starts = np.cumsum([0] + [len(i) for i in index[:-1]]).astype(np.int32)
-            h.addRows(len(index), np.asarray(rows.rhs[self.sent:], np.float64),
-                      np.full(len(index), self.highspy.kHighsInf),
-                      int(sum(map(len, index))), starts,
-                      np.concatenate(index).astype(np.int32),
-                      np.concatenate(rows.coef[self.sent:]).astype(np.float64))
-            self.sent = len(rows.index)
+        h = self.h
+        self.sent = send_rows(h, rows, self.sent)
         # HiGHS's time limit counts every run of the model
         h.setOptionValue("time_limit", np.inf if seconds is None
                          else h.getRunTime() + seconds)
@@ -254,6 +249,19 @@ class HighsLP:
         self.h.changeColsBounds(len(columns), columns.astype(np.int32), zeros, zeros)
 
 
+def send_rows(h, rows: Rows, sent: int) -> int:
+    """Adds the rows of `rows` from index `sent` on to the HiGHS model `h` (a
+    `highspy.Highs`); returns the rows it then has of `rows`."""
+    index = rows.index[sent:]
+    if index:
+        starts = np.cumsum([0] + [len(i) for i in index[:-1]]).astype(np.int32)
+        h.addRows(len(index), np.asarray(rows.rhs[sent:], np.float64),
+                  np.full(len(index), np.inf), int(sum(map(len, index))), starts,
+                  np.concatenate(index).astype(np.int32),
+                  np.concatenate(rows.coef[sent:]).astype(np.float64))
+    return len(rows.index)
+
+
 def lp_solver(name: str | None = None):
     """The LP class: "highspy", "scipy", or None: highspy where it is installed."""
     if name is None:
@@ -267,7 +275,8 @@ def lp_solver(name: str | None = None):
 
 def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
           deadline: float | None = None, solver: str | None = None, log=None,
-          idle_rounds: int = 2, known: int | None = None) -> CutLP:
+          idle_rounds: int = 2, known: int | None = None,
+          stall_rounds: int | None = None) -> CutLP:
     """The rounds of the module docstring on problem `p`, at most `max_rounds` LPs, none
     running past `deadline` (a `time.perf_counter()` value), with `lp_solver(solver)`;
     the best round's bounds. `log(round, LP value, bound, pair rows, cuts, candidates
@@ -280,7 +289,9 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     hypothesis known (`known`, f of the empty H, the rounded solutions) is fixed at 0, and
     the later rounds solve the problem without it (their cuts leave it out, which makes
     them stronger). Every H holding a fixed candidate costs at least that hypothesis, so
-    min(its cost, a later bound) bounds every H: `bound` and `members` are clipped so."""
+    min(its cost, a later bound) bounds every H: `bound` and `members` are clipped so.
+    Where `stall_rounds` is given, the rounds also stop once the bound has not risen for
+    that many LPs (a branch and bound goes on from there faster: `mip`)."""
     good, bad = p.unpacked()
     r = good.shape[0]
     cost = np.concatenate([p.length, p.penalty * p.weight]).astype(np.int64)
@@ -289,6 +300,7 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     idle = np.zeros(0, np.int64)  # per later row: the LPs in a row it was idle
     lp = lp_solver(solver)(cost)
     best, members, support = -(1 << 62), np.zeros(r, np.int64), np.zeros(0, np.int64)
+    risen = 0  # the round the bound last rose in
     rounded, rounded_cost = (), p.cost(())
     free = np.ones(r + len(p.weight), bool)  # the columns not fixed at 0
     free_rules = free[:r]  # a view: only candidates are ever fixed
@@ -300,7 +312,7 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     def result(rounds: int, complete: bool) -> CutLP:
         top = incumbent()
         return CutLP(min(best, top), np.minimum(members, top), support, rounds, complete,
-                     rounded, rounded_cost)
+                     rounded, rounded_cost, rows)
 
     for round_ in range(1, max_rounds + 1):
         left = None if deadline is None else deadline - time.perf_counter()
@@ -317,7 +329,7 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
         if (chosen_cost := p.cost(chosen)) < rounded_cost:
             rounded, rounded_cost = chosen, chosen_cost
         if bound > best:
-            best = bound
+            best, risen = bound, round_
             members[free_rules] = per_candidate[free_rules]
         fixed = np.flatnonzero(free_rules & (members >= incumbent()))
         if fixed.size:
@@ -332,6 +344,8 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
                 int(free_rules.sum()))
         if not pairs and not cuts:
             return result(round_, True)
+        if stall_rounds is not None and round_ - risen >= stall_rounds:
+            return result(round_, False)
         slack = a[first:] @ values - rhs[first:]
         idle = np.where((slack > 1e-9) & (np.asarray(duals[first:]) <= 1e-12), idle + 1, 0)
         gone = np.flatnonzero(idle >= idle_rounds)

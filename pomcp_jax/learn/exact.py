@@ -14,8 +14,9 @@ everything left, each warm-started from the best hypothesis so far. The optimum 
 when no candidate is left or clingo exhausts a pool that holds every candidate still
 left: any cheaper H would have to use a candidate outside it. Where that leaves a gap and
 `search` is asked to (`prove_lp`), the cut LP follows (`with_cut_lp`), in the time left: its
-bound holds for every H, and where its reduced costs keep no candidate, or clingo exhausts
-the few they keep, the best hypothesis is proven optimal.
+bound holds for every H, and where its reduced costs keep no candidate, or a branch and
+bound over the candidates they keep (`mip`, with highspy; else clingo) ends, the best
+hypothesis is proven optimal.
 
 Otherwise (time limit) the answer is the best hypothesis found and a proven lower bound:
 
@@ -37,9 +38,12 @@ import time
 import numpy as np
 
 from pomcp_jax.learn import bounds as B
-from pomcp_jax.learn import cut_lp
+from pomcp_jax.learn import cut_lp, mip
 from pomcp_jax.learn import reduce as R
 from pomcp_jax.learn import select as S
+
+STALL_ROUNDS = 5  # the cut LP's rounds without a rise in its bound before the MIP takes over
+MIP_NODES = 5_000  # branch-and-bound nodes of the MIPs of a head under a conflict limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,14 +52,18 @@ class Proof:
 
     chosen: candidate ids (space indices) of the best hypothesis found; cost: its f (in
     P * uncovered + length units); bound: a proven lower bound on the optimum over the whole
-    candidate space; optimal: bound == cost; sizes: candidates left after each reduction
-    (ordered); pool: candidates clingo was given last; seconds: wall seconds per stage.
+    candidate space; optimal: bound == cost; proof: how that was shown ("bounds": the
+    reductions and bounds; "clingo": clingo exhausted a pool; "lp": the cut LP's bounds;
+    "mip": HiGHS's branch and bound, `mip`) or None; sizes: candidates left after each
+    reduction (ordered); pool: candidates clingo (or the MIP) was given last; seconds: wall
+    seconds per stage.
     """
 
     chosen: tuple[int, ...]
     cost: int
     bound: int
     optimal: bool
+    proof: str | None
     sizes: dict
     pool: int
     seconds: dict
@@ -200,22 +208,25 @@ def _second_pool(k: int, deadline: float, conflicts: int | None, conflict_pool: 
 
 def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
            conflicts: int | None = None, first_pool: int = 256, max_pool: int = 8192,
-           conflict_pool: int = 1024, prove_lp: bool = False) -> Proof:
+           conflict_pool: int = 1024, prove_lp: bool = False,
+           lp_solver: str | None = None) -> Proof:
     """clingo on the `first_pool` best single rules (a third of the time), then on
     everything left (at most `max_pool` candidates: grounding grows with R E; at most
     `conflict_pool` under a conflict limit), until proven or out of time. Where that
-    leaves a gap and `prove_lp`, the cut LP follows (`with_cut_lp`) until the time limit
-    (under a conflict limit: until its rounds end); the first pool then gets a tenth of the
-    time, and the pool of everything left runs only where it is at most `conflict_pool`
-    candidates (the LP's reduced costs leave clingo a smaller one)."""
+    leaves a gap and `prove_lp`, the cut LP (with `lp_solver`) and its last step follow
+    (`with_cut_lp`) until the time limit (under a conflict limit: until its rounds and the
+    MIP's node limits end); the first pool then gets a tenth of the time, and the pool of
+    everything left runs only where it is at most `conflict_pool` candidates (the LP's
+    reduced costs leave a smaller one)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
     stages: dict = {}  # the cut LP's seconds, where it ran
 
-    def finish(bound: int, pool: int) -> Proof:  # with the best hypothesis at that point
-        return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound),
-                     bool(bound >= cost), prep.sizes, pool,
+    def finish(bound: int, pool: int, proof: str | None = "bounds") -> Proof:
+        optimal = bool(bound >= cost)  # with the best hypothesis at that point
+        return Proof(tuple(int(p.ids[r]) for r in best), int(cost), int(bound), optimal,
+                     proof if optimal else None, prep.sizes, pool,
                      {**prep.seconds, "search": time.perf_counter() - t0, **stages})
 
     if not prep.left:
@@ -240,7 +251,7 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         rest = lb < cost
         rest[pool] = False
         if sel.optimal and not rest.any():
-            return finish(cost, len(pool))
+            return finish(cost, len(pool), "clingo")
         if sel.lower is not None:  # each pool's bound holds: keep the best of them
             outside = int(lb[rest].min()) if rest.any() else cost
             pooled = max(pooled, min(p.constant + sel.lower, outside))
@@ -249,52 +260,97 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
                 or (prove_lp and k > conflict_pool)):  # the LP's fixing gives a smaller pool
             break
     if prove_lp:
-        t1 = time.perf_counter()
-        best, cost, pooled, proven, lp_pool = with_cut_lp(
-            prep, best, cost, pooled, deadline, conflicts, conflict_pool)
-        stages["cut_lp"] = time.perf_counter() - t1
-        pool = pool if lp_pool is None else lp_pool
-        if proven:
-            return finish(cost, len(pool))
+        end = with_cut_lp(prep, best, cost, pooled, deadline, conflicts, conflict_pool,
+                          solver=lp_solver)
+        best, cost, pooled = end.best, end.cost, end.pooled
+        stages.update(end.seconds)
+        pool = pool if end.pool is None else end.pool
+        if end.proof:
+            return finish(cost, len(pool), end.proof)
     return finish(prep.bound(cost, pooled), len(pool))
+
+
+@dataclasses.dataclass(frozen=True)
+class Ended:
+    """What `with_cut_lp` ends with: best/cost: the best hypothesis (rows of the problem)
+    and its f; pooled: a lower bound over the whole space (the pool bound of
+    `Prepared.bound`); proof: how `best` was proven optimal ("lp", "mip", "clingo") or None;
+    pool: the candidates the last step was given, or None; seconds: per step."""
+
+    best: tuple[int, ...]
+    cost: int
+    pooled: int
+    proof: str | None
+    pool: np.ndarray | None
+    seconds: dict
 
 
 def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
                 deadline: float, conflicts: int | None, conflict_pool: int,
-                lp: cut_lp.CutLP | None = None):
-    """The cut LP (`cut_lp.solve`, or `lp` where given) on the candidates left: its bound
-    holds for every H of them, its rounded solutions are hypotheses (the best replaces
-    `best` where it is cheaper), and reduced-cost fixing keeps only the candidates whose
-    own bound is below the best cost.
-    None kept: `best` is optimal. Else clingo runs on those and the LP's support (under a
-    conflict limit only if they are at most `conflict_pool`), from `best`: where it
-    exhausts them and every candidate kept at the cost it ends with is among them, that is
-    optimal. Returns (best, cost, pool bound, proven, the pool clingo was given or None)."""
+                lp: cut_lp.CutLP | None = None, solver: str | None = None,
+                stall_rounds: int = STALL_ROUNDS, node_limit: int = MIP_NODES) -> Ended:
+    """The cut LP (`cut_lp.solve` with `solver`, or `lp` where given) on the candidates left:
+    its bound holds for every H of them, its rounded solutions are hypotheses (the best
+    replaces `best` where it is cheaper), and reduced-cost fixing keeps only the candidates
+    whose own bound is below the best cost. None kept: `best` is optimal.
+    Else clingo on the candidates kept and the LP's support, from `best`, where they are
+    few (under a conflict limit: at most `conflict_pool`; else where `_second_pool`'s
+    estimate fits the time left, of which clingo gets a third where the MIP follows): where
+    it exhausts them and every candidate kept at the cost it ends with is among them, that
+    is optimal (its proofs are in integers). Else, with HiGHS's own module (the `prove`
+    extra; the LP's rounds then stop once its bound has not risen for `stall_rounds` LPs),
+    its branch and bound (`mip.solve`) on the candidates kept and the LP's rows, from
+    `best`, in the time left (under a conflict limit: at most `node_limit` nodes): where it
+    proves its optimum, that is the optimum over the whole space, since every H holding a
+    candidate it leaves out costs at least `cost`.
+    """
     p = prep.p
+    t0 = time.perf_counter()
+    branch = cut_lp.lp_solver(solver) is cut_lp.HighsLP
     if lp is None:
-        lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline, known=cost)
+        lp = cut_lp.solve(p, deadline=None if conflicts is not None else deadline, known=cost,
+                          solver=solver, stall_rounds=stall_rounds if branch else None)
     pooled = max(pooled, lp.bound)
     if lp.rounded_cost < cost:
         best, cost = tuple(sorted(lp.rounded)), lp.rounded_cost
-    kept = np.flatnonzero(lp.members < cost)
-    if not kept.size:
-        return best, cost, pooled, True, None
-    pool = np.union1d(np.union1d(kept, lp.support), np.asarray(best, np.int64))
-    if conflicts is not None and len(pool) > conflict_pool:
-        return best, cost, pooled, False, None
+    seconds = {"cut_lp": time.perf_counter() - t0}
+    pool = None  # the last step's candidates
+
+    def ended(proof: str | None) -> Ended:
+        return Ended(best, cost, pooled, proof, pool, seconds)
+
+    if not (lp.members < cost).any():
+        return ended("lp")
+    few = np.union1d(np.union1d(np.flatnonzero(lp.members < cost), lp.support),
+                     np.asarray(best, np.int64))
     left = deadline - time.perf_counter()
-    if conflicts is None and left < 3 * len(pool) / 2500:  # `_second_pool`'s estimate
-        return best, cost, pooled, False, None
-    good, bad = p.take(pool).unpacked()
-    sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
-                   time_limit=max(left, 0.05), strategy="usc", penalty=p.penalty,
-                   start=tuple(int(i) for i in np.flatnonzero(np.isin(pool, best))),
-                   clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
-    found = tuple(sorted(int(pool[i]) for i in sel.chosen))
-    if p.cost(found) < cost:
-        best, cost = found, p.cost(found)
-    outside = np.setdiff1d(np.flatnonzero(lp.members < cost), pool)
-    return best, cost, pooled, bool(sel.optimal and not outside.size), pool
+    if (len(few) <= conflict_pool if conflicts is not None
+            else left >= 3 * len(few) / 2500):  # `_second_pool`'s estimate
+        t1, pool = time.perf_counter(), few
+        good, bad = p.take(pool).unpacked()
+        sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
+                       time_limit=max(left / 3 if branch else left, 0.05), strategy="usc",
+                       penalty=p.penalty,
+                       start=tuple(int(i) for i in np.flatnonzero(np.isin(pool, best))),
+                       clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
+        found = tuple(sorted(int(pool[i]) for i in sel.chosen))
+        if p.cost(found) < cost:
+            best, cost = found, p.cost(found)
+        seconds["clingo"] = time.perf_counter() - t1
+        if sel.optimal and not np.setdiff1d(np.flatnonzero(lp.members < cost), pool).size:
+            return ended("clingo")
+    if not branch:
+        return ended(None)
+    t1 = time.perf_counter()
+    pool = np.union1d(np.flatnonzero(lp.members < cost), np.asarray(best, np.int64))
+    found = mip.solve(p, lp.rows, pool, best,
+                      deadline=None if conflicts is not None else deadline,
+                      node_limit=node_limit if conflicts is not None else None)
+    pooled = max(pooled, found.lower)  # the pool holds `best`: no more than `cost`
+    if found.cost < cost:
+        best, cost = found.chosen, found.cost
+    seconds["mip"] = time.perf_counter() - t1
+    return ended("mip" if found.proven else None)
 
 
 def solve(p: R.Problem, time_limit: float = 10.0, strategy: str = "usc",

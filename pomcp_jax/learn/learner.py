@@ -26,8 +26,8 @@ from pomcp_jax.learn import version
 from pomcp_jax.learn.examples import ExampleSet
 from pomcp_jax.learn.space import Bias, build_space, conditions_text, space_size
 
-# wall seconds per head (cut_lp, where it ran, is part of search)
-STAGES = ("space", "coverage", "reduction", "search", "cut_lp", "weak")
+# wall seconds per head (cut_lp and its mip, where they ran, are part of search)
+STAGES = ("space", "coverage", "reduction", "search", "cut_lp", "mip", "weak")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,8 +45,8 @@ class HeadResult:
     with distinct coverage that can pay for their length; sizes: candidates left after each exact
     reduction (`exact.Proof.sizes`); cost: the objective of the rules (penalty * uncovered +
     length); bound: a proven lower bound on the optimum over the whole space; optimal:
-    bound == cost (proven); pool: candidates clingo was given last; seconds: wall (and
-    *_cpu process CPU) seconds per stage.
+    bound == cost (proven); proof: how (`exact.Proof.proof`); pool: candidates clingo (or
+    the MIP) was given last; seconds: wall (and *_cpu process CPU) seconds per stage.
     """
 
     head: str
@@ -61,6 +61,7 @@ class HeadResult:
     cost: int
     bound: int
     optimal: bool
+    proof: str | None
     pool: int
     seconds: dict
     weak: tuple = ()
@@ -138,9 +139,9 @@ def finish_head(examples: ExampleSet, bias: Bias, signature, job: HeadTask,
         head, tuple(rules), int(w[~covered].sum()), int(w.sum()),
         int(w[~covered & positive].sum()), int(w[~covered & ~positive].sum()),
         space_size(bias, head), job.distinct, proof.sizes, proof.cost, proof.bound,
-        proof.optimal, proof.pool,
+        proof.optimal, proof.proof, proof.pool,
         {**job.seconds, "search": t1 - t0, "search_cpu": c1 - c0,
-         **({"cut_lp": proof.seconds["cut_lp"]} if "cut_lp" in proof.seconds else {}),
+         **{k: proof.seconds[k] for k in ("cut_lp", "mip") if k in proof.seconds},
          "selection": job.seconds["reduction"] + t1 - t0,
          **{f"proof_{k}": v for k, v in proof.seconds.items()}})
     weak = dict(bias.weak).get(head)
@@ -198,8 +199,9 @@ class LearnResult:
                          f"({h.positives_uncovered} positive, {h.counterexamples_uncovered} "
                          f"counter); |S_M| = {h.space}")
             lines.append("% candidates: " + " -> ".join(f"{k} {v}" for k, v in h.sizes.items())
-                         + f"; clingo pool {h.pool}")
-            status = (f"optimal: true (cost {h.cost}, proven over the whole space)"
+                         + f"; {'MIP' if 'mip' in h.seconds else 'clingo'} pool {h.pool}")
+            how = " by HiGHS's branch and bound" if h.proof == "mip" else ""
+            status = (f"optimal: true (cost {h.cost}, proven over the whole space{how})"
                       if h.optimal else f"optimal: false (cost {h.cost}, lower bound "
                       f"{h.bound}, gap {h.gap})")
             lines.append(f"% {status}; seconds: " + ", ".join(

@@ -43,10 +43,11 @@ class LearnOptions:
         (coverage first, then length).
       workers: head tasks learned side by side, in threads.
       prove: "bounds" (the exact reductions' bounds and clingo) or "lp": then, on each head
-        they leave open, the cut LP (`learn.cut_lp`), reduced-cost fixing and clingo on
-        the candidates it keeps, within the head's time limit (minutes on the issue's
-        trace: give it a generous time limit and budget; highspy, the `prove` extra,
-        keeps the LP's basis between rounds).
+        they leave open, the cut LP (`learn.cut_lp`), reduced-cost fixing and, on the
+        candidates it keeps, HiGHS's branch and bound (`learn.mip`; highspy, the `prove`
+        extra, which also keeps the LP's basis between rounds) or else clingo, within the
+        head's time limit (minutes on the issue's trace: give it a generous time limit and
+        budget).
     """
 
     select: str = "above-mean"
