@@ -115,15 +115,16 @@ def main() -> int:
         lower, chosen = lp.bound, lp.rounded  # its best rounded solution
         status = (f"{lp.rounds} rounds with {cut_lp.lp_solver(args.lp).name}, "
                   f"{'complete' if lp.complete else 'stopped'}")
-        print(f"  reduced-cost fixing keeps {int((lp.members < prep.cost).sum()):,} of "
-              f"{prep.left:,} candidates (cost {prep.cost})", flush=True)
+        known = min(prep.cost, lp.rounded_cost)
+        print(f"  reduced-cost fixing keeps {int((lp.members < known).sum()):,} of "
+              f"{prep.left:,} candidates (cost {known})", flush=True)
         if args.then_seconds:  # the learner's last step (`exact.with_cut_lp`) on this LP
             end = X.with_cut_lp(prep, prep.best, prep.cost, 0,
                                 time.perf_counter() + args.then_seconds, None, 0, lp,
                                 solver=args.lp)
             chosen, cost = end.best, end.cost
-            step = "MIP" if cut_lp.lp_solver(args.lp) is cut_lp.HighsLP else "clingo"
-            status += (f"; {step} on {0 if end.pool is None else len(end.pool):,} "
+            steps = " then ".join(f"{k} {v:.1f} s" for k, v in end.seconds.items())
+            status += (f"; {steps}, last on {0 if end.pool is None else len(end.pool):,} "
                        f"candidates: {'proven (' + end.proof + ')' if end.proof else 'not proven'}"
                        f" at {cost}")
             lower = cost if end.proof else max(lower, end.pooled)

@@ -78,21 +78,41 @@ def test_a_search_ended_by_either_last_step_proves_only_optima(make, seed, penal
     assert solver == "highspy" or ended.proof != "mip"
 
 
+def stopped_lps(seeds: int = 40):
+    """(problem, prepared, an LP stopped after one round) of planted-conflict problems with
+    a candidate left."""
+    for seed in range(seeds):
+        p = conflicting_problem(seed, 1)
+        prep = X.prepare(p, anchors=0, cover_cells=0, max_relative=0)
+        if prep.left:
+            yield p, prep, cut_lp.solve(prep.p, max_rounds=1, known=prep.cost)
+
+
 def test_the_mip_proves_heads_the_stopped_cut_lp_leaves_open():
     """An LP stopped after one round keeps most candidates; the MIP on them and its rows
     still proves the optimum."""
-    opened = closed = 0
-    for seed in range(40):
-        p = conflicting_problem(seed, 1)
-        prep = X.prepare(p, anchors=0, cover_cells=0, max_relative=0)
-        if not prep.left:
-            continue
-        lp = cut_lp.solve(prep.p, max_rounds=1, known=prep.cost)
+    opened = 0
+    for p, prep, lp in stopped_lps():
         if lp.bound >= min(prep.cost, lp.rounded_cost):
             continue
         opened += 1
         end = X.with_cut_lp(prep, prep.best, prep.cost, 0, np.inf, 1, 0, lp,
                             solver="highspy")
         assert end.proof == "mip" and end.cost == optimum(p)
-        closed += 1
-    assert opened >= 10 and closed == opened
+    assert opened >= 10
+
+
+def test_under_a_conflict_limit_the_last_steps_run_without_a_clock(monkeypatch):
+    """The head's time may be spent by the LP: clingo then still searches to its conflict
+    limit (it was given 0.05 s), and the MIP to its node limit."""
+    from pomcp_jax.learn import select as S
+
+    seen = []
+    select, solve = S.select, mip.solve
+    monkeypatch.setattr(S, "select", lambda *a, **k: seen.append(k["time_limit"]) or
+                        select(*a, **k))
+    monkeypatch.setattr(mip, "solve", lambda *a, **k: seen.append(k["deadline"]) or
+                        solve(*a, **k))
+    for _, prep, lp in stopped_lps():
+        X.with_cut_lp(prep, prep.best, prep.cost, 0, 0.0, 20_000, 1024, lp, solver="highspy")
+    assert len(seen) >= 10 and all(limit is None for limit in seen)

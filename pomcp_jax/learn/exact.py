@@ -294,8 +294,9 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
     replaces `best` where it is cheaper), and reduced-cost fixing keeps only the candidates
     whose own bound is below the best cost. None kept: `best` is optimal.
     Else clingo on the candidates kept and the LP's support, from `best`, where they are
-    few (under a conflict limit: at most `conflict_pool`; else where `_second_pool`'s
-    estimate fits the time left, of which clingo gets a third where the MIP follows): where
+    few (under a conflict limit: at most `conflict_pool`, searched to that limit with no
+    clock; else where `_second_pool`'s estimate fits the time left, of which clingo gets a
+    third where the MIP follows): where
     it exhausts them and every candidate kept at the cost it ends with is among them, that
     is optimal (its proofs are in integers). Else, with HiGHS's own module (the `prove`
     extra; the LP's rounds then stop once its bound has not risen for `stall_rounds` LPs),
@@ -329,7 +330,9 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
         t1, pool = time.perf_counter(), few
         good, bad = p.take(pool).unpacked()
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
-                       time_limit=max(left / 3 if branch else left, 0.05), strategy="usc",
+                       time_limit=(None if conflicts is not None  # the limit is clingo's
+                                   else max(left / 3 if branch else left, 0.05)),
+                       strategy="usc",
                        penalty=p.penalty,
                        start=tuple(int(i) for i in np.flatnonzero(np.isin(pool, best))),
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())

@@ -11,9 +11,9 @@ deriving e loses it) but only the pair rows z_n >= x_r that the LP's solutions v
 H* violates are added and the MIP runs again, from the best hypothesis so far. Where it
 ends at a solution whose objective is f(H*), H* is the optimum over those candidates.
 (One row per violated example instead, K_n z_n >= the sum of the K_n x_r violating n with
-z_n binary, makes the first MIP exact, but it doubles the nonzeros: on `exit` of half the
-issue's trace its bound was at 208.2 after 825 s, where the lazy MIP's was at 209.9 after
-598 s.)
+z_n binary, makes the first MIP exact, but it adds half the nonzeros again: on `exit` of
+half the issue's trace its bound was at 208.2 after 825 s, the lazy MIP's at 209.9 after
+462 s.)
 
 The objective is an integer; HiGHS stops where its dual bound is within `ABSOLUTE_GAP` (half
 a unit) of its incumbent, which then is optimal: a better integer solution would lie below

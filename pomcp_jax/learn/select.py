@@ -228,14 +228,15 @@ def _ground(ctl: clingo.Control, p, b, kind, w, length, need, start, penalty, ma
 
 
 def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.ndarray,
-           length: np.ndarray, time_limit: float = 10.0, max_rules: int | None = None,
+           length: np.ndarray, time_limit: float | None = 10.0, max_rules: int | None = None,
            strategy: str = "bb", penalty: int | None = None, threads: int = 1,
            clingo_args: tuple[str, ...] = (), start: tuple[int, ...] = ()) -> Selection:
     """The optimal hypothesis over candidates (pos/bad bool[R, E], length int[R]) by clingo;
     `chosen` indexes the given candidates. `optimal` is True only when clingo exhausted the
     search (the optimum is proven); otherwise the best hypothesis found is returned.
     `start` (indices of the given candidates) is a known hypothesis: clingo starts from the
-    better of it and the greedy one."""
+    better of it and the greedy one. `time_limit` None: no clock (a `--solve-limit` in
+    `clingo_args` then bounds the search)."""
     t0 = time.perf_counter()
     weight = np.asarray(weight, np.int64)
     length = np.asarray(length, np.int64)
@@ -274,7 +275,8 @@ def select(pos: np.ndarray, bad: np.ndarray, positive: np.ndarray, weight: np.nd
 
     with ctl.solve(on_model=on_model, async_=True) as handle:
         # the limit covers the whole call: merging, greedy and grounding count against it
-        finished = handle.wait(max(time_limit - (time.perf_counter() - t0), 0.01))
+        finished = handle.wait(None if time_limit is None
+                               else max(time_limit - (time.perf_counter() - t0), 0.01))
         if not finished:
             handle.cancel()
         result = handle.get()
