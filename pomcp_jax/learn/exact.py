@@ -214,14 +214,14 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     everything left (at most `max_pool` candidates: grounding grows with R E; at most
     `conflict_pool` under a conflict limit), until proven or out of time. Where that
     leaves a gap and `prove_lp`, the cut LP (with `lp_solver`) and its last step follow
-    (`with_cut_lp`) until the time limit (under a conflict limit: until its rounds and the
-    MIP's node limits end); the first pool then gets a tenth of the time, and the pool of
+    (`with_cut_lp`) until the time limit (under a conflict limit: until its rounds, clingo's
+    conflict limit and the MIP's node limit end); the first pool then gets a tenth of the time, and the pool of
     everything left runs only where it is at most `conflict_pool` candidates (the LP's
     reduced costs leave a smaller one)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
-    stages: dict = {}  # the cut LP's seconds, where it ran
+    stages: dict = {}  # the seconds of the cut LP and its last steps, where they ran
 
     def finish(bound: int, pool: int, proof: str | None = "bounds") -> Proof:
         optimal = bool(bound >= cost)  # with the best hypothesis at that point
@@ -275,7 +275,8 @@ class Ended:
     """What `with_cut_lp` ends with: best/cost: the best hypothesis (rows of the problem)
     and its f; pooled: a lower bound over the whole space (the pool bound of
     `Prepared.bound`); proof: how `best` was proven optimal ("lp", "mip", "clingo") or None;
-    pool: the candidates the last step was given, or None; seconds: per step."""
+    pool: the candidates the last step was given, or None; seconds: per step run
+    ("cut_lp", "clingo", "mip")."""
 
     best: tuple[int, ...]
     cost: int
