@@ -318,13 +318,15 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
     seconds = {"cut_lp": time.perf_counter() - t0}
     pool = None  # the last step's candidates
 
+    def kept() -> np.ndarray:  # the candidates in some H cheaper than the best so far
+        return np.flatnonzero(lp.members < cost)
+
     def ended(proof: str | None) -> Ended:
         return Ended(best, cost, pooled, proof, pool, seconds)
 
-    if not (lp.members < cost).any():
+    if not kept().size:
         return ended("lp")
-    few = np.union1d(np.union1d(np.flatnonzero(lp.members < cost), lp.support),
-                     np.asarray(best, np.int64))
+    few = np.union1d(np.union1d(kept(), lp.support), np.asarray(best, np.int64))
     left = deadline - time.perf_counter()
     if (len(few) <= conflict_pool if conflicts is not None
             else left >= 3 * len(few) / 2500):  # `_second_pool`'s estimate
@@ -341,12 +343,12 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
         if p.cost(found) < cost:
             best, cost = found, p.cost(found)
         seconds["clingo"] = time.perf_counter() - t1
-        if sel.optimal and not np.setdiff1d(np.flatnonzero(lp.members < cost), pool).size:
+        if sel.optimal and not np.setdiff1d(kept(), pool).size:
             return ended("clingo")
     if not branch:
         return ended(None)
     t1 = time.perf_counter()
-    pool = np.union1d(np.flatnonzero(lp.members < cost), np.asarray(best, np.int64))
+    pool = np.union1d(kept(), np.asarray(best, np.int64))
     found = mip.solve(p, lp.rows, pool, best,
                       deadline=None if conflicts is not None else deadline,
                       node_limit=node_limit if conflicts is not None else None)

@@ -4,7 +4,7 @@ bound on the cut LP's rows, with the pair rows its solutions violate added lazil
 The model is `cut_lp`'s relaxation (x_r per candidate, z_e in [0, 1] per example, 1: lost,
 minimising sum len x + P sum w z) with its rows at the end of the rounds, x_r binary for the
 candidates given and fixed at 0 for the others. Every row is valid for every hypothesis, so
-every H of those candidates, with z its losses, is a solution of cost f(H): the model's
+every H of those candidates, with z its lost examples, is a solution of cost f(H): the model's
 optimum is at most theirs. Its rows hold a cover row per positive (an H with no rule
 deriving e loses it) but only the pair rows z_n >= x_r that the LP's solutions violated
 (all of them are millions), so a solution H* may pay less than f(H*): then the pair rows
@@ -49,14 +49,6 @@ class MIP:
     lower: int
     rounds: int
     nodes: int
-
-
-def losses(p: Problem, good: np.ndarray, bad: np.ndarray, chosen) -> np.ndarray:
-    """float[E]: z of hypothesis `chosen` (1 where it loses the example)."""
-    rules = list(chosen)
-    derived = good[rules].any(0) if rules else np.zeros(len(p.weight), bool)
-    violated = bad[rules].any(0) if rules else np.zeros(len(p.weight), bool)
-    return ((p.positive & ~derived) | violated).astype(np.float64)
 
 
 def solve(p: Problem, rows: Rows, candidates: np.ndarray, start: tuple[int, ...],
@@ -105,7 +97,7 @@ def solve(p: Problem, rows: Rows, candidates: np.ndarray, start: tuple[int, ...]
         incumbent = highspy.HighsSolution()
         values = np.zeros(r + e)
         values[list(best)] = 1
-        values[r:] = losses(p, good, bad, best)
+        values[r:] = p.lost(best)
         incumbent.col_value = values.tolist()
         incumbent.value_valid = True
         h.setSolution(incumbent)

@@ -77,17 +77,21 @@ class Problem:
         """int64[R]: the example weight of each row of `words` [R, W]."""
         return popcount_weight(words, weight_planes(self.weight))
 
+    def lost(self, chosen) -> np.ndarray:
+        """bool[E]: the examples H = candidate rows `chosen` does not cover."""
+        chosen = list(chosen)
+        e = len(self.weight)
+        if not chosen:
+            return self.positive.copy()
+        good = unpack(np.bitwise_or.reduce(self.good[chosen], axis=0)[None], e)[0]
+        bad = unpack(np.bitwise_or.reduce(self.bad[chosen], axis=0)[None], e)[0]
+        return (self.positive & ~(good & ~bad)) | (~self.positive & bad)
+
     def cost(self, chosen) -> int:
         """f(H) for H = candidate rows `chosen` (the module docstring's objective)."""
         chosen = list(chosen)
-        w = self.weight
-        if not chosen:
-            return self.constant + self.penalty * int(w[self.positive].sum())
-        good = unpack(np.bitwise_or.reduce(self.good[chosen], axis=0)[None], len(w))[0]
-        bad = unpack(np.bitwise_or.reduce(self.bad[chosen], axis=0)[None], len(w))[0]
-        lost = (self.positive & ~(good & ~bad)) | (~self.positive & bad)
         return (self.constant + int(self.length[chosen].sum())
-                + self.penalty * int(w[lost].sum()))
+                + self.penalty * int(self.weight[self.lost(chosen)].sum()))
 
     def unpacked(self) -> tuple[np.ndarray, np.ndarray]:
         """good, bad as bool[R, E] (for the clingo encoding and tests)."""
