@@ -2,7 +2,7 @@
 gets where the learner's budget ends with a gap (docs/results.md 3).
 
     python benchmarks/open_heads.py TRACES --head east [--solver clingo|milp|lp] [--seconds 300]
-        [--then-seconds S] [--lp highspy|scipy] [--bias FILE] [--json OUT]
+        [--then-seconds S] [--lp highspy|scipy] [--max-pairs N] [--bias FILE] [--json OUT]
 
 `clingo`: `select.select` (core-guided, `usc`) on every candidate left, warm-started from the
 learner's known hypothesis. `milp`: HiGHS through `scipy.optimize.milp` (scipy comes with
@@ -10,7 +10,8 @@ jax) on the same problem, x_r binary per candidate, z_e in [0, 1] per example (1
 row per positive (z_e + the x_r deriving it >= 1) and one per violation pair (z_e >= x_r).
 `lp`: the learner's cut LP (`pomcp_jax.learn.cut_lp`: the same MILP's LP relaxation
 strengthened by cover cuts, its rounded solutions, reduced-cost fixing), for as many rounds
-as it takes within `--seconds`, one line per round; with `--then-seconds S`, the learner's
+as it takes within `--seconds`, one line per round (`--max-pairs`: pair rows a round adds
+at most, 0 for all); with `--then-seconds S`, the learner's
 last step (`exact.with_cut_lp`) then runs for S seconds on the candidates the LP's reduced
 costs do not exclude: HiGHS's branch and bound on the LP's rows where highspy is the LP
 solver (`pomcp_jax.learn.mip`), else clingo on those and the LP's support; either proves
@@ -75,6 +76,9 @@ def main() -> int:
                          "the reduced-cost fixing keeps (the MIP with highspy, else clingo)")
     ap.add_argument("--lp", choices=("highspy", "scipy"),
                     help="lp: the LP solver (default: highspy where installed)")
+    ap.add_argument("--max-pairs", type=int, metavar="N",
+                    help="lp: pair rows a round adds at most (0: all; default: the "
+                         "learner's, cut_lp.MAX_PAIRS)")
     ap.add_argument("--bias")
     ap.add_argument("--json")
     args = ap.parse_args()
@@ -108,8 +112,10 @@ def main() -> int:
     elif args.solver == "milp":
         chosen, lower, status = solve_milp(q, args.seconds)
     else:
+        max_pairs = (cut_lp.MAX_PAIRS if args.max_pairs is None
+                     else args.max_pairs or None)
         lp = cut_lp.solve(q, max_rounds=10_000, deadline=t1 + args.seconds,
-                          solver=args.lp, known=prep.cost, log=lambda *row: print(
+                          max_pairs=max_pairs, solver=args.lp, known=prep.cost, log=lambda *row: print(
                               "  round {} LP {:.2f}, bound {}, {} pair rows and {} cuts "
                               "added, {} candidates free".format(*row), flush=True))
         lower, chosen = lp.bound, lp.rounded  # its best rounded solution

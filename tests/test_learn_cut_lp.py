@@ -22,19 +22,24 @@ SOLVERS = ["scipy", pytest.param("highspy", marks=pytest.mark.skipif(
 @pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("make,seed,penalty", CASES)
 @pytest.mark.parametrize("known", [None, 0, 2])
-def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known):
-    """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it)."""
+@pytest.mark.parametrize("max_pairs", [cut_lp.MAX_PAIRS, 1])
+def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known,
+                                                  max_pairs):
+    """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it), and
+    with one pair row a round (on these problems the default cap is never reached)."""
     p = make(seed, penalty)
-    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known)
+    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known,
+                      max_pairs=max_pairs)
     assert lp.bound <= optimum(p)
     # no H holding r costs less than r's bound
     assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
-def test_the_bound_is_mostly_the_optimum_and_so_is_the_rounded_solution(solver):
+@pytest.mark.parametrize("max_pairs", [cut_lp.MAX_PAIRS, 1])
+def test_the_bound_is_mostly_the_optimum_and_so_is_the_rounded_solution(solver, max_pairs):
     problems = [random_problem(seed, 1) for seed in range(40)]
-    lps = [cut_lp.solve(p, solver=solver) for p in problems]
+    lps = [cut_lp.solve(p, solver=solver, max_pairs=max_pairs) for p in problems]
     for p, lp in zip(problems, lps):
         assert lp.rounded_cost == p.cost(lp.rounded) >= optimum(p)
     assert sum(lp.bound == optimum(p) for p, lp in zip(problems, lps)) >= 36
@@ -120,6 +125,30 @@ def test_every_separated_row_holds_for_every_hypothesis(make, seed):
         assert (v[:, row].sum(1) >= 1).all(), row
     for zn, xr in pairs:
         assert (v[:, zn] >= v[:, xr]).all()
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_a_round_adds_the_most_violated_pair_rows_up_to_its_cap(seed):
+    rng = np.random.default_rng(seed)
+    p = spread_problem(seed)
+    good, bad = p.unpacked()
+    x, z = spread_solution(p, rng)
+    z = z * rng.uniform(0.0, 1.0, len(z))  # pair rows violated by different amounts
+    every, cuts = cut_lp.separate(good, bad, p.positive, x, z, max_pairs=None)
+
+    def violation(pair):
+        return x[pair[1]] - z[pair[0] - p.size]
+
+    for cap in (1, 3, len(every)):
+        pairs, capped_cuts = cut_lp.separate(good, bad, p.positive, x, z, max_pairs=cap)
+        assert len(pairs) == min(cap, len(every))
+        kept = {tuple(q) for q in pairs}
+        assert kept <= {tuple(q) for q in every}
+        left = [violation(q) for q in every if tuple(q) not in kept]
+        assert min(map(violation, pairs)) >= max(left, default=-np.inf)
+        assert all((a == b).all() for a, b in zip(capped_cuts, cuts)) and len(capped_cuts) == len(cuts)
+    with pytest.raises(ValueError, match="max_pairs"):
+        cut_lp.solve(p, max_pairs=0)  # it would end "complete" with pair rows violated
 
 
 def test_cuts_with_several_counterexamples_are_found_and_cut_off_the_point():

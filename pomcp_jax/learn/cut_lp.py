@@ -16,11 +16,15 @@ rules share a positive fractionally and pay a counterexample they all violate a 
 the cover cut with N = {n} charges it in full. Rules that each violate their own few
 counterexamples share a positive the same way and pay only a fraction of each; a cover cut
 whose N hits all of them charges the sum. The rows are added in rounds, those the last
-solution violates (the pair rows; per positive the `per_positive` most violated cuts with
-one n, and the cut whose N is picked greedily, each n the one that takes the most x off the
-rules deriving e still in the sum, minus its z_n), until none is. Without the cuts of
-larger N the LP of `east` on the issue's trace at --fraction 0.5 is at 185 after 17 rounds
-(and still adding rows; the optimum is 205); with them it is 205 after 7.
+solution violates (at most `MAX_PAIRS` pair rows, the most violated; per positive the
+`per_positive` most violated cuts with one n, and the cut whose N is picked greedily, each
+n the one that takes the most x off the rules deriving e still in the sum, minus its z_n),
+until none is. Without the cuts of larger N the LP of `east` on the issue's trace at
+--fraction 0.5 is at 185 after 17 rounds (and still adding rows; the optimum is 205); with
+them it is 205 after 7. The cuts carry the bound, not the pair rows: a round's solution
+violates 12,000-19,000 of those, and with all of them in, the LP of `east` on the issue's
+trace takes 73.0 s to its optimum; with at most 300 a round, 15.4 s (`exit`: about 640 s
+against 113 s), in as many rounds or one more.
 
 The bound is the Lagrangian of a round's duals y >= 0, b.y + sum_j min(0, d_j), d = c - A^T y,
 in integers (y scaled by 2^24 and floored), so it holds whatever the solver's tolerance; an
@@ -43,6 +47,9 @@ from scipy import sparse
 from pomcp_jax.learn.reduce import Problem
 
 SCALE = 1 << 24  # duals in units of 2^-24: exact integer arithmetic for the bound
+# pair rows a round adds at most: the cover cuts carry the bound, and every pair row makes
+# the LP larger and more degenerate (module docstring)
+MAX_PAIRS = 300
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,14 +139,19 @@ def bounds_of(lag: int, reduced: np.ndarray, r: int, constant: int) -> tuple[int
 
 
 def separate(good: np.ndarray, bad: np.ndarray, positive: np.ndarray, x: np.ndarray,
-             z: np.ndarray, per_positive: int = 3) -> tuple[list, list]:
-    """The rows the LP solution (x, z) violates: pair rows ([z_n's column, x_r's column])
-    and cover cuts (their columns): per positive the `per_positive` most violated with one n,
-    and the greedy one of larger N (module docstring)."""
+             z: np.ndarray, per_positive: int = 3, max_pairs: int | None = MAX_PAIRS
+             ) -> tuple[list, list]:
+    """The rows the LP solution (x, z) violates: pair rows ([z_n's column, x_r's column]),
+    at most `max_pairs` (the most violated; None: all), and cover cuts (their columns): per
+    positive the `per_positive` most violated with one n, and the greedy one of larger N
+    (module docstring)."""
     r = good.shape[0]
     positives = np.flatnonzero(positive)
     used = np.flatnonzero(x > 1e-9)
     rule, example = np.nonzero(bad[used] & (z < x[used, None] - 1e-7))
+    if max_pairs is not None and len(rule) > max_pairs:
+        most = np.argsort(z[example] - x[used[rule]], kind="stable")[:max_pairs]
+        rule, example = rule[most], example[most]
     pairs = [np.array([r + j, used[i]]) for i, j in zip(rule, example)]
     derive = good[used][:, positives].T * x[used]  # [Q, used]
     short = (1 - z[positives] - derive.sum(1))[:, None] + derive @ bad[used] - z
@@ -274,8 +286,8 @@ def lp_solver(name: str | None = None):
 
 
 def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
-          deadline: float | None = None, solver: str | None = None, log=None,
-          idle_rounds: int = 2, known: int | None = None,
+          max_pairs: int | None = MAX_PAIRS, deadline: float | None = None,
+          solver: str | None = None, log=None, idle_rounds: int = 2, known: int | None = None,
           stall_rounds: int | None = None) -> CutLP:
     """The rounds of the module docstring on problem `p`, at most `max_rounds` LPs, none
     running past `deadline` (a `time.perf_counter()` value), with `lp_solver(solver)`;
@@ -292,6 +304,9 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
     min(its cost, a later bound) bounds every H: `bound` and `members` are clipped so.
     Where `stall_rounds` is given, the rounds also stop once the bound has not risen for
     that many LPs (a branch and bound goes on from there faster: `mip`)."""
+    if max_pairs is not None and max_pairs < 1:
+        raise ValueError(f"max_pairs must be at least 1 (or None), not {max_pairs}: the "
+                         "rounds end where a solution violates no row they would add")
     good, bad = p.unpacked()
     r = good.shape[0]
     cost = np.concatenate([p.length, p.penalty * p.weight]).astype(np.int64)
@@ -338,7 +353,7 @@ def solve(p: Problem, max_rounds: int = 60, per_positive: int = 3,
             live = good & free_rules[:, None]
         proven = best >= incumbent()  # that hypothesis is optimal: nothing left to cut
         pairs, cuts = ([], []) if proven else separate(live, bad, p.positive, x, z,
-                                                       per_positive)
+                                                       per_positive, max_pairs)
         if log:
             log(round_, float(cost @ values) + p.constant, best, len(pairs), len(cuts),
                 int(free_rules.sum()))

@@ -44,6 +44,9 @@ from pomcp_jax.learn import select as S
 
 STALL_ROUNDS = 5  # the cut LP's rounds without a rise in its bound before the MIP takes over
 MIP_NODES = 5_000  # branch-and-bound nodes of the MIPs of a head under a conflict limit
+# seconds of clingo's first pool at most where the cut LP follows on the clock: the pool only
+# seeds the LP's known cost, and the LP's rounded solutions find the optima themselves
+LP_FIRST_POOL = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -239,8 +242,8 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
         warm = tuple(int(i) for i in np.flatnonzero(np.isin(pool, best)))
         left = max(deadline - time.perf_counter(), 0.05)
         if len(pool) < min(prep.left, max_pool) and conflicts is None:
-            # keep time for the pool of everything left, or most of it for the cut LP
-            left = max(left / (10 if prove_lp else 3), 0.05)
+            # keep time for the pool of everything left, or nearly all of it for the cut LP
+            left = max(min(left / 10, LP_FIRST_POOL) if prove_lp else left / 3, 0.05)
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool], time_limit=left,
                        strategy=strategy, penalty=p.penalty, start=warm,
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
