@@ -116,3 +116,26 @@ def test_under_a_conflict_limit_the_last_steps_run_without_a_clock(monkeypatch):
     for _, prep, lp in stopped_lps():
         X.with_cut_lp(prep, prep.best, prep.cost, 0, 0.0, 20_000, 1024, lp, solver="highspy")
     assert len(seen) >= 10 and all(limit is None for limit in seen)
+
+
+def test_on_the_clock_the_first_pool_gets_little_time_where_the_cut_lp_follows(monkeypatch):
+    """With `prove_lp` clingo's first pool only seeds the LP's known cost: at most
+    `LP_FIRST_POOL` seconds of a long time limit, where it gets a third without the LP."""
+    from pomcp_jax.learn import select as S
+
+    select = S.select
+    for seed in range(40):
+        prep = X.prepare(conflicting_problem(seed, 1), anchors=0, cover_cells=0,
+                         max_relative=0)
+        if prep.left < 2:  # the first pool then holds every candidate left
+            continue
+        firsts = {}
+        for prove_lp in (False, True):
+            seen = []
+            monkeypatch.setattr(S, "select", lambda *a, **k: seen.append(k["time_limit"]) or
+                                select(*a, **k))
+            X.search(prep, time_limit=600.0, first_pool=1, prove_lp=prove_lp)
+            firsts[prove_lp] = seen[0]
+        assert firsts[True] <= X.LP_FIRST_POOL < 100 < firsts[False] <= 200
+        return
+    pytest.fail("no problem with two candidates left")

@@ -218,9 +218,9 @@ def search(prep: Prepared, time_limit: float = 10.0, strategy: str = "usc",
     `conflict_pool` under a conflict limit), until proven or out of time. Where that
     leaves a gap and `prove_lp`, the cut LP (with `lp_solver`) and its last step follow
     (`with_cut_lp`) until the time limit (under a conflict limit: until its rounds, clingo's
-    conflict limit and the MIP's node limit end); the first pool then gets a tenth of the time, and the pool of
-    everything left runs only where it is at most `conflict_pool` candidates (the LP's
-    reduced costs leave a smaller one)."""
+    conflict limit and the MIP's node limit end); the first pool then gets a tenth of the
+    time, at most `LP_FIRST_POOL` seconds, and the pool of everything left runs only where
+    it is at most `conflict_pool` candidates (the LP's reduced costs leave a smaller one)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     p, best, cost = prep.p, prep.best, prep.cost
