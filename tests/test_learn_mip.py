@@ -123,7 +123,9 @@ def test_on_the_clock_the_first_pool_gets_little_time_where_the_cut_lp_follows(m
     `LP_FIRST_POOL` seconds of a long time limit, where it gets a third without the LP."""
     from pomcp_jax.learn import select as S
 
-    select = S.select
+    select, seen = S.select, []
+    monkeypatch.setattr(S, "select", lambda *a, **k: seen.append(k["time_limit"]) or
+                        select(*a, **k))
     for seed in range(40):
         prep = X.prepare(conflicting_problem(seed, 1), anchors=0, cover_cells=0,
                          max_relative=0)
@@ -131,9 +133,7 @@ def test_on_the_clock_the_first_pool_gets_little_time_where_the_cut_lp_follows(m
             continue
         firsts = {}
         for prove_lp in (False, True):
-            seen = []
-            monkeypatch.setattr(S, "select", lambda *a, **k: seen.append(k["time_limit"]) or
-                                select(*a, **k))
+            seen.clear()
             X.search(prep, time_limit=600.0, first_pool=1, prove_lp=prove_lp)
             firsts[prove_lp] = seen[0]
         assert firsts[True] <= X.LP_FIRST_POOL < 100 < firsts[False] <= 200
