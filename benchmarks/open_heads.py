@@ -114,8 +114,9 @@ def main() -> int:
     else:
         max_pairs = (cut_lp.MAX_PAIRS if args.max_pairs is None
                      else args.max_pairs or None)
-        lp = cut_lp.solve(q, max_rounds=10_000, deadline=t1 + args.seconds,
-                          max_pairs=max_pairs, solver=args.lp, known=prep.cost, log=lambda *row: print(
+        lp = cut_lp.solve(q, max_rounds=10_000, max_pairs=max_pairs,
+                          deadline=t1 + args.seconds, solver=args.lp, known=prep.cost,
+                          log=lambda *row: print(
                               "  round {} LP {:.2f}, bound {}, {} pair rows and {} cuts "
                               "added, {} candidates free".format(*row), flush=True))
         lower, chosen = lp.bound, lp.rounded  # its best rounded solution

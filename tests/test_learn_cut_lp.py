@@ -22,14 +22,22 @@ SOLVERS = ["scipy", pytest.param("highspy", marks=pytest.mark.skipif(
 @pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("make,seed,penalty", CASES)
 @pytest.mark.parametrize("known", [None, 0, 2])
-@pytest.mark.parametrize("max_pairs", [cut_lp.MAX_PAIRS, 1])
-def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known,
-                                                  max_pairs):
-    """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it), and
-    with one pair row a round (on these problems the default cap is never reached)."""
+def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known):
+    """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it)."""
     p = make(seed, penalty)
-    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known,
-                      max_pairs=max_pairs)
+    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known)
+    assert lp.bound <= optimum(p)
+    # no H holding r costs less than r's bound
+    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
+
+
+@pytest.mark.parametrize("make,seed,penalty", CASES)
+@pytest.mark.parametrize("known", [None, 2])
+def test_with_one_pair_row_a_round_the_bounds_still_hold(make, seed, penalty, known):
+    """The cap (on these small problems the default one is never reached): the rounds then
+    end on other rows than with every pair row, with valid bounds."""
+    p = make(seed, penalty)
+    lp = cut_lp.solve(p, max_pairs=1, known=None if known is None else optimum(p) + known)
     assert lp.bound <= optimum(p)
     # no H holding r costs less than r's bound
     assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
@@ -146,7 +154,8 @@ def test_a_round_adds_the_most_violated_pair_rows_up_to_its_cap(seed):
         assert kept <= {tuple(q) for q in every}
         left = [violation(q) for q in every if tuple(q) not in kept]
         assert min(map(violation, pairs)) >= max(left, default=-np.inf)
-        assert all((a == b).all() for a, b in zip(capped_cuts, cuts)) and len(capped_cuts) == len(cuts)
+        assert len(capped_cuts) == len(cuts)  # the cap is the pair rows' only
+        assert all((a == b).all() for a, b in zip(capped_cuts, cuts))
     with pytest.raises(ValueError, match="max_pairs"):
         cut_lp.solve(p, max_pairs=0)  # it would end "complete" with pair rows violated
 

@@ -22,9 +22,9 @@ n the one that takes the most x off the rules deriving e still in the sum, minus
 until none is. Without the cuts of larger N the LP of `east` on the issue's trace at
 --fraction 0.5 is at 185 after 17 rounds (and still adding rows; the optimum is 205); with
 them it is 205 after 7. The cuts carry the bound, not the pair rows: a round's solution
-violates 12,000-19,000 of those, and with all of them in, the LP of `east` on the issue's
-trace takes 73.0 s to its optimum; with at most 300 a round, 15.4 s (`exit`: about 640 s
-against 113 s), in as many rounds or one more.
+violates 12,000-19,000 of those, and with all of them in, the LPs of the issue's trace take
+85.9 s to `east`'s optimum and 691.9 s to `exit`'s; with at most 300 a round, 25.1 s and
+119.6 s (side by side), in one round more or five fewer.
 
 The bound is the Lagrangian of a round's duals y >= 0, b.y + sum_j min(0, d_j), d = c - A^T y,
 in integers (y scaled by 2^24 and floored), so it holds whatever the solver's tolerance; an
