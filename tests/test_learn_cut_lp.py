@@ -19,16 +19,21 @@ SOLVERS = ["scipy", pytest.param("highspy", marks=pytest.mark.skipif(
     importlib.util.find_spec("highspy") is None, reason="the prove extra is not installed"))]
 
 
+def assert_the_bounds_hold(p, known, **options):
+    """The LP's bound and each candidate's, with reduced-cost fixing against a known cost
+    (None, or the optimum + `known`)."""
+    lp = cut_lp.solve(p, known=None if known is None else optimum(p) + known, **options)
+    assert lp.bound <= optimum(p)
+    # no H holding r costs less than r's bound
+    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
+
+
 @pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("make,seed,penalty", CASES)
 @pytest.mark.parametrize("known", [None, 0, 2])
 def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, known):
     """Also with reduced-cost fixing against a known cost (the optimum, or 2 above it)."""
-    p = make(seed, penalty)
-    lp = cut_lp.solve(p, solver=solver, known=None if known is None else optimum(p) + known)
-    assert lp.bound <= optimum(p)
-    # no H holding r costs less than r's bound
-    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
+    assert_the_bounds_hold(make(seed, penalty), known, solver=solver)
 
 
 @pytest.mark.parametrize("make,seed,penalty", CASES)
@@ -36,11 +41,7 @@ def test_the_bound_and_each_candidates_bound_hold(make, seed, penalty, solver, k
 def test_with_one_pair_row_a_round_the_bounds_still_hold(make, seed, penalty, known):
     """The cap (on these small problems the default one is never reached): the rounds then
     end on other rows than with every pair row, with valid bounds."""
-    p = make(seed, penalty)
-    lp = cut_lp.solve(p, max_pairs=1, known=None if known is None else optimum(p) + known)
-    assert lp.bound <= optimum(p)
-    # no H holding r costs less than r's bound
-    assert (lp.bound <= lp.members).all() and (lp.members <= cheapest_holding(p)).all()
+    assert_the_bounds_hold(make(seed, penalty), known, max_pairs=1)
 
 
 @pytest.mark.parametrize("solver", SOLVERS)

@@ -338,8 +338,7 @@ def with_cut_lp(prep: Prepared, best: tuple[int, ...], cost: int, pooled: int,
         sel = S.select(good, bad, p.positive, p.weight, p.length[pool],
                        time_limit=(None if conflicts is not None  # the limit is clingo's
                                    else max(left / 3 if branch else left, 0.05)),
-                       strategy="usc",
-                       penalty=p.penalty,
+                       strategy="usc", penalty=p.penalty,
                        start=tuple(int(i) for i in np.flatnonzero(np.isin(pool, best))),
                        clingo_args=(f"--solve-limit={conflicts}",) if conflicts else ())
         found = tuple(sorted(int(pool[i]) for i in sel.chosen))
